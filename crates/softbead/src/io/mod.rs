@@ -1,0 +1,1 @@
+//! Writers for ParaView (VTU/PVD) and tables (CSV); pure functions over `std::io::Write`.

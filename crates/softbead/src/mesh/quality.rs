@@ -1,0 +1,1 @@
+//! Mesh quality measures (dihedral angles, radius ratio) and the acceptance threshold.

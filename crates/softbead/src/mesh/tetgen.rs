@@ -1,0 +1,1 @@
+//! The unstructured, particle-conforming mesher: TetGen run as a program.
