@@ -2,7 +2,9 @@
 //! solvers (direct factorisations and preconditioned Krylov methods) behind one
 //! [`LinearOperator`] trait.
 
+pub mod amg;
 pub mod csr;
+pub mod krylov;
 
 pub use csr::{CsrMatrix, SparsityPattern};
 

@@ -23,12 +23,13 @@
 //!
 //! Cells are stored positively oriented: `det[x1−x0, x2−x0, x3−x0] > 0`.
 
+pub mod gmsh;
+pub mod mesher;
 pub mod periodic;
 pub mod quadratic;
 pub mod quality;
 pub mod structured;
 pub mod surface;
-pub mod tetgen;
 
 pub use quadratic::QuadraticMesh;
 

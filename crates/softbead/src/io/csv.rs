@@ -1,0 +1,1 @@
+//! CSV tables written a whole row at a time.

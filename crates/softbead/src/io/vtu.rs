@@ -1,0 +1,1 @@
+//! VTU (VTK unstructured grid, XML) and PVD writers for quadratic tetrahedra.

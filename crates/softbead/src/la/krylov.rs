@@ -1,0 +1,1 @@
+//! Preconditioned Krylov methods: CG and MINRES.

@@ -1,0 +1,1 @@
+//! The unstructured, particle-conforming mesher: gmsh run as a program.

@@ -1,1 +1,0 @@
-//! The unstructured, particle-conforming mesher: TetGen run as a program.
