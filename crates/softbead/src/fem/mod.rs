@@ -1,2 +1,9 @@
 //! Finite elements on tetrahedra: quadrature, P1/P2 bases, isoparametric geometry,
 //! dofmaps with periodic identification, and the assembled operators.
+
+pub mod assembly;
+pub mod dofmap;
+pub mod element;
+pub mod functionals;
+pub mod quadrature;
+pub mod stokes;

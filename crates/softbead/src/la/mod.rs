@@ -4,6 +4,7 @@
 
 pub mod amg;
 pub mod csr;
+pub mod direct;
 pub mod krylov;
 
 pub use csr::{CsrMatrix, SparsityPattern};

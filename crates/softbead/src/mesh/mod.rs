@@ -99,7 +99,12 @@ pub struct BoxDomain {
 impl BoxDomain {
     /// A box centred at the origin.
     pub fn new(length_x: f64, height: f64, length_z: f64) -> Self {
-        BoxDomain { length_x, height, length_z, centre_xz: [0.0, 0.0] }
+        BoxDomain {
+            length_x,
+            height,
+            length_z,
+            centre_xz: [0.0, 0.0],
+        }
     }
 
     /// Lower corner.
@@ -193,7 +198,12 @@ impl TetMesh {
                 c.swap(2, 3);
             }
         }
-        TetMesh { domain, vertices, cells, cell_subdomain }
+        TetMesh {
+            domain,
+            vertices,
+            cells,
+            cell_subdomain,
+        }
     }
 
     /// Number of vertices.
@@ -238,7 +248,8 @@ impl TetMesh {
                         map.insert(key, (c as u32, l as u8));
                     }
                     Some((other, lo)) => {
-                        let (sa, sb) = (self.cell_subdomain[c], self.cell_subdomain[other as usize]);
+                        let (sa, sb) =
+                            (self.cell_subdomain[c], self.cell_subdomain[other as usize]);
                         if sa != sb {
                             let (pc, pl) = if sa == Subdomain::Particle {
                                 (c as u32, l as u8)
@@ -267,7 +278,12 @@ impl TetMesh {
     fn face_of(&self, c: u32, l: u8, tag: FaceTag) -> TaggedFace {
         let cell = self.cells[c as usize];
         let f = TET_FACES[l as usize];
-        TaggedFace { vertices: [cell[f[0]], cell[f[1]], cell[f[2]]], cell: c, local: l, tag }
+        TaggedFace {
+            vertices: [cell[f[0]], cell[f[1]], cell[f[2]]],
+            cell: c,
+            local: l,
+            tag,
+        }
     }
 }
 
@@ -294,7 +310,11 @@ pub fn dot(a: Point, b: Point) -> f64 {
 /// `a × b`.
 #[inline]
 pub fn cross(a: Point, b: Point) -> Point {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 /// Euclidean norm.

@@ -44,12 +44,18 @@ impl PeriodicMap {
     pub fn new(mesh: &TetMesh) -> Result<Self, PeriodicError> {
         let x_partner = partners(mesh, 0, 2, "x = +Lx/2")?;
         let z_partner = partners(mesh, 2, 0, "z = +Lz/2")?;
-        Ok(PeriodicMap { x_partner, z_partner })
+        Ok(PeriodicMap {
+            x_partner,
+            z_partner,
+        })
     }
 
     /// A map with no identification (for meshes that are not periodic).
     pub fn none(num_vertices: usize) -> Self {
-        PeriodicMap { x_partner: vec![NONE; num_vertices], z_partner: vec![NONE; num_vertices] }
+        PeriodicMap {
+            x_partner: vec![NONE; num_vertices],
+            z_partner: vec![NONE; num_vertices],
+        }
     }
 
     /// The master of vertex `v`.
@@ -77,7 +83,9 @@ impl PeriodicMap {
 
     /// Number of vertices that are images of another one.
     pub fn num_slaves(&self) -> usize {
-        (0..self.x_partner.len() as u32).filter(|&v| self.master_vertex(v) != v).count()
+        (0..self.x_partner.len() as u32)
+            .filter(|&v| self.master_vertex(v) != v)
+            .count()
     }
 
     fn step(&self, map: &[u32], v: u32) -> u32 {
@@ -98,7 +106,12 @@ fn partners(
     let (lo, hi) = (mesh.domain.min(), mesh.domain.max());
     let tol = mesh.domain.tolerance() * 100.0;
     let quantum = 1e3 * tol;
-    let key = |p: &Point| [(p[1] / quantum).round() as i64, (p[other] / quantum).round() as i64];
+    let key = |p: &Point| {
+        [
+            (p[1] / quantum).round() as i64,
+            (p[other] / quantum).round() as i64,
+        ]
+    };
     let mut low: HashMap<[i64; 2], Vec<u32>> = HashMap::new();
     for (v, p) in mesh.vertices.iter().enumerate() {
         if (p[axis] - lo[axis]).abs() < tol {
@@ -122,7 +135,13 @@ fn partners(
             });
         match found {
             Some(w) => out[v] = w,
-            None => return Err(PeriodicError::Unmatched { vertex: v, point: *p, face }),
+            None => {
+                return Err(PeriodicError::Unmatched {
+                    vertex: v,
+                    point: *p,
+                    face,
+                })
+            }
         }
     }
     Ok(out)
@@ -138,8 +157,9 @@ mod tests {
         let m = box_mesh(BoxDomain::new(2.0, 1.0, 2.0), [2, 1, 2], |_| false);
         let p = PeriodicMap::new(&m).unwrap();
         // (nx+1)(ny+1)(nz+1) = 18 vertices; masters: 2·2·2 = 8 distinct.
-        let masters: std::collections::BTreeSet<_> =
-            (0..m.num_vertices() as u32).map(|v| p.master_vertex(v)).collect();
+        let masters: std::collections::BTreeSet<_> = (0..m.num_vertices() as u32)
+            .map(|v| p.master_vertex(v))
+            .collect();
         assert_eq!(masters.len(), 2 * 2 * 2);
         for &v in &masters {
             let q = m.vertices[v as usize];

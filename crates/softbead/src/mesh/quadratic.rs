@@ -49,7 +49,12 @@ impl QuadraticMesh {
             .iter()
             .map(|&[a, b]| midpoint(linear.vertices[a as usize], linear.vertices[b as usize]))
             .collect();
-        QuadraticMesh { linear, edges, edge_points, cell_nodes }
+        QuadraticMesh {
+            linear,
+            edges,
+            edge_points,
+            cell_nodes,
+        }
     }
 
     /// P2 geometry whose particle-surface edge nodes are mapped by `onto_surface`
@@ -121,7 +126,11 @@ impl QuadraticMesh {
 
     /// The interface faces (normal out of the particle).
     pub fn interface_faces(&self) -> Vec<TaggedFace> {
-        self.linear.tagged_faces().into_iter().filter(|f| f.tag == FaceTag::Interface).collect()
+        self.linear
+            .tagged_faces()
+            .into_iter()
+            .filter(|f| f.tag == FaceTag::Interface)
+            .collect()
     }
 
     /// The six geometry nodes of a face: its three vertices, then the edge nodes of
@@ -129,7 +138,9 @@ impl QuadraticMesh {
     pub fn face_nodes(&self, face: &TaggedFace) -> [u32; 6] {
         let cell = self.linear.cells[face.cell as usize];
         let nodes = &self.cell_nodes[face.cell as usize];
-        let local = face.vertices.map(|v| cell.iter().position(|&w| w == v).unwrap());
+        let local = face
+            .vertices
+            .map(|v| cell.iter().position(|&w| w == v).unwrap());
         let edge = |a: usize, b: usize| {
             let k = TET_EDGES
                 .iter()
@@ -149,7 +160,11 @@ impl QuadraticMesh {
 }
 
 fn midpoint(a: Point, b: Point) -> Point {
-    [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
+    [
+        0.5 * (a[0] + b[0]),
+        0.5 * (a[1] + b[1]),
+        0.5 * (a[2] + b[2]),
+    ]
 }
 
 #[cfg(test)]
@@ -159,7 +174,9 @@ mod tests {
 
     #[test]
     fn edges_are_shared_and_counted_once() {
-        let m = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [1, 1, 1], |_| false));
+        let m = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [1, 1, 1], |_| {
+            false
+        }));
         // A Kuhn-cut cube: 12 cube edges + 6 face diagonals + 1 main diagonal.
         assert_eq!(m.edges.len(), 19);
         assert!((0..m.num_cells()).all(|c| m.is_affine(c)));

@@ -8,8 +8,14 @@
 use super::{BoxDomain, Point, Subdomain, TetMesh};
 
 /// Permutations of the axes; each gives one Kuhn tetrahedron.
-const AXIS_ORDERS: [[usize; 3]; 6] =
-    [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+const AXIS_ORDERS: [[usize; 3]; 6] = [
+    [0, 1, 2],
+    [0, 2, 1],
+    [1, 0, 2],
+    [1, 2, 0],
+    [2, 0, 1],
+    [2, 1, 0],
+];
 
 /// A structured tetrahedral mesh of `domain` with `counts = [nx, ny, nz]` hexahedra;
 /// cells whose centroid satisfies `in_particle` are tagged [`Subdomain::Particle`].
@@ -19,7 +25,10 @@ pub fn box_mesh(
     in_particle: impl Fn(Point) -> bool,
 ) -> TetMesh {
     let [nx, ny, nz] = counts;
-    assert!(nx >= 1 && ny >= 1 && nz >= 1, "box_mesh needs at least one cell per direction");
+    assert!(
+        nx >= 1 && ny >= 1 && nz >= 1,
+        "box_mesh needs at least one cell per direction"
+    );
     let lo = domain.min();
     let hi = domain.max();
     let coord = |i: usize, n: usize, axis: usize| {
@@ -97,7 +106,9 @@ mod tests {
     #[test]
     fn tags_every_boundary_face() {
         let d = BoxDomain::new(2.0, 2.0, 2.0);
-        let m = box_mesh(d, [2, 2, 2], |p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 0.5);
+        let m = box_mesh(d, [2, 2, 2], |p| {
+            p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 0.5
+        });
         let faces = m.tagged_faces();
         let count = |t| faces.iter().filter(|f| f.tag == t).count();
         use crate::mesh::FaceTag::*;

@@ -1,0 +1,153 @@
+//! Integrals of discrete fields: error norms against exact solutions, the
+//! viscous dissipation `∫ 2μ ε(u):ε(u) dV`, volumes and means.
+//!
+//! All integrals use a degree-6 collapsed rule on the (possibly curved) cells, so
+//! for P2 fields on affine cells the squared-norm integrands are integrated
+//! exactly, and quadrature error stays far below discretisation error otherwise.
+
+use super::dofmap::DofMap;
+use super::element::{map_point, MapAtPoint, Tabulation, P2_NODES};
+use super::quadrature::Quadrature;
+use crate::mesh::{Point, QuadraticMesh};
+use rayon::prelude::*;
+
+/// A P2 vector field's value and gradient at a reference point of a cell.
+#[inline]
+fn p2_vector_at(
+    values: &[[f64; 3]],
+    dofs: &[u32],
+    phi: &[f64; P2_NODES],
+    grads: &[[f64; 3]; P2_NODES],
+) -> ([f64; 3], [[f64; 3]; 3]) {
+    let mut u = [0.0; 3];
+    let mut gu = [[0.0; 3]; 3]; // gu[i][j] = ∂u_j/∂x_i
+    for k in 0..P2_NODES {
+        let uk = values[dofs[k] as usize];
+        for j in 0..3 {
+            u[j] += phi[k] * uk[j];
+            for i in 0..3 {
+                gu[i][j] += grads[k][i] * uk[j];
+            }
+        }
+    }
+    (u, gu)
+}
+
+/// Sums `f(cell, x_q, w_q, φ, ∇φ, ψ)` over all quadrature points of all cells, in parallel.
+fn integrate<F>(mesh: &QuadraticMesh, tab: &Tabulation, f: F) -> f64
+where
+    F: Fn(usize, Point, f64, &[f64; P2_NODES], &[[f64; 3]; P2_NODES], &[f64; 4]) -> f64 + Sync,
+{
+    (0..mesh.num_cells())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|c| {
+            let x = mesh.cell_geometry(c);
+            let mut s = 0.0;
+            let mut grads = [[0.0; 3]; P2_NODES];
+            for q in 0..tab.len() {
+                let map = MapAtPoint::new(&x, &tab.p2_grad[q]);
+                for (g, rg) in grads.iter_mut().zip(&tab.p2_grad[q]) {
+                    *g = map.gradient(*rg);
+                }
+                let w = tab.rule.weights[q] * map.det_j;
+                s += f(
+                    c,
+                    map_point(&x, &tab.p2[q]),
+                    w,
+                    &tab.p2[q],
+                    &grads,
+                    &tab.p1[q],
+                );
+            }
+            s
+        })
+        .sum()
+}
+
+fn default_tabulation() -> Tabulation {
+    Tabulation::new(Quadrature::tetrahedron(6))
+}
+
+/// Squared L2 and H1-seminorm errors of a P2 vector field against `exact` and its
+/// gradient `exact_grad` (`[i][j] = ∂u_j/∂x_i`): returns `(‖e‖₀, |e|₁)`.
+pub fn vector_errors(
+    mesh: &QuadraticMesh,
+    dofmap: &DofMap,
+    values: &[[f64; 3]],
+    exact: impl Fn(usize, Point) -> [f64; 3] + Sync,
+    exact_grad: impl Fn(usize, Point) -> [[f64; 3]; 3] + Sync,
+) -> (f64, f64) {
+    let tab = default_tabulation();
+    let l2 = integrate(mesh, &tab, |c, x, w, phi, grads, _| {
+        let (u, _) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+        let e = exact(c, x);
+        w * (0..3).map(|j| (u[j] - e[j]).powi(2)).sum::<f64>()
+    });
+    let h1 = integrate(mesh, &tab, |c, x, w, phi, grads, _| {
+        let (_, gu) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+        let ge = exact_grad(c, x);
+        w * (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| (gu[i][j] - ge[i][j]).powi(2))
+            .sum::<f64>()
+    });
+    (l2.sqrt(), h1.sqrt())
+}
+
+/// L2 error of a P1 scalar field against `exact`, after removing from each its
+/// mean over the domain (the pressure is defined up to a constant).
+pub fn scalar_error_modulo_constant(
+    mesh: &QuadraticMesh,
+    dofmap: &DofMap,
+    values: &[f64],
+    exact: impl Fn(usize, Point) -> f64 + Sync,
+) -> f64 {
+    let tab = default_tabulation();
+    let p_at = |c: usize, psi: &[f64; 4]| -> f64 {
+        dofmap
+            .cell(c)
+            .iter()
+            .zip(psi)
+            .map(|(&d, s)| s * values[d as usize])
+            .sum()
+    };
+    let vol = integrate(mesh, &tab, |_, _, w, _, _, _| w);
+    let mean_h = integrate(mesh, &tab, |c, _, w, _, _, psi| w * p_at(c, psi)) / vol;
+    let mean_e = integrate(mesh, &tab, |c, x, w, _, _, _| w * exact(c, x)) / vol;
+    integrate(mesh, &tab, |c, x, w, _, _, psi| {
+        w * ((p_at(c, psi) - mean_h) - (exact(c, x) - mean_e)).powi(2)
+    })
+    .sqrt()
+}
+
+/// Viscous dissipation `∫ 2μ ε(u):ε(u) dV` of a P2 velocity.
+pub fn dissipation(
+    mesh: &QuadraticMesh,
+    dofmap: &DofMap,
+    values: &[[f64; 3]],
+    viscosity: &[f64],
+) -> f64 {
+    let tab = default_tabulation();
+    integrate(mesh, &tab, |c, _, w, phi, grads, _| {
+        let (_, gu) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+        let mut ee = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                let e = 0.5 * (gu[i][j] + gu[j][i]);
+                ee += e * e;
+            }
+        }
+        w * 2.0 * viscosity[c] * ee
+    })
+}
+
+/// Volume of the mesh (of the cells for which `select(cell)` holds).
+pub fn volume(mesh: &QuadraticMesh, select: impl Fn(usize) -> bool + Sync) -> f64 {
+    let tab = Tabulation::new(Quadrature::tetrahedron(5));
+    integrate(
+        mesh,
+        &tab,
+        |c, _, w, _, _, _| if select(c) { w } else { 0.0 },
+    )
+}

@@ -1,0 +1,249 @@
+//! Sparse direct solution of symmetric (possibly indefinite) systems by faer's
+//! supernodal `LDLᵀ` factorisation with a fill-reducing (AMD) ordering.
+//!
+//! Saddle-point systems `[A Bᵀ; B 0]` are quasi-definite once each pivot's sign is
+//! prescribed (+ for velocity, − for pressure): faer's dynamic regularisation then
+//! replaces a pivot of the wrong sign or tiny magnitude by `±δ`. The few perturbed
+//! pivots are corrected by iterative refinement against the exact matrix, which
+//! also guards against round-off: the solve stops when `‖b − A x‖ ≤ tol ‖b‖`.
+//!
+//! The symbolic analysis depends only on the sparsity pattern: it is computed once
+//! per mesh and reused by every numeric factorisation.
+
+use super::{CsrMatrix, SparsityPattern};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
+use faer::mat::MatMut;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
+use faer::{Conj, Par, Side, Spec};
+use std::sync::Arc;
+
+/// Why a direct solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DirectError {
+    /// faer refused the analysis or ran out of memory.
+    #[error("sparse factorisation failed: {0}")]
+    Factorisation(String),
+    /// Iterative refinement did not reach the tolerance.
+    #[error("direct solve reached only a relative residual of {residual:.3e} after {refinements} refinement steps (wanted {tolerance:.1e})")]
+    NotConverged {
+        /// Final relative residual.
+        residual: f64,
+        /// Refinement steps taken.
+        refinements: usize,
+        /// Requested tolerance.
+        tolerance: f64,
+    },
+    /// `factorize` was not called before `solve`.
+    #[error("solve called before factorize")]
+    NotFactorised,
+}
+
+/// Statistics of one direct solve.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DirectStats {
+    /// Refinement steps after the first solve.
+    pub refinements: usize,
+    /// Final relative residual `‖b − Ax‖/‖b‖`.
+    pub relative_residual: f64,
+}
+
+/// A reusable `LDLᵀ` solver for one sparsity pattern.
+pub struct SymmetricDirectSolver {
+    pattern: Arc<SparsityPattern>,
+    col_ptr: Vec<u32>,
+    row_idx: Vec<u32>,
+    signs: Vec<i8>,
+    symbolic: SymbolicCholesky<u32>,
+    factor_values: Vec<f64>,
+    factorised: bool,
+    /// Relative residual at which refinement stops.
+    pub tolerance: f64,
+    /// Maximum refinement steps.
+    pub max_refinements: usize,
+}
+
+impl SymmetricDirectSolver {
+    /// Symbolic analysis of a structurally symmetric pattern; `signs[i]` is the
+    /// expected sign (+1 or −1) of pivot `i`.
+    pub fn analyse(pattern: Arc<SparsityPattern>, signs: Vec<i8>) -> Result<Self, DirectError> {
+        let n = pattern.nrows();
+        assert_eq!(n, pattern.ncols());
+        assert_eq!(signs.len(), n);
+        // The matrix is symmetric, so its CSR arrays are also its CSC arrays; keep
+        // the upper triangle only (what faer reads with Side::Upper).
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(pattern.nnz() / 2 + n);
+        col_ptr.push(0u32);
+        for j in 0..n {
+            row_idx.extend(pattern.row(j).iter().copied().filter(|&i| i as usize <= j));
+            col_ptr.push(u32::try_from(row_idx.len()).map_err(|_| {
+                DirectError::Factorisation("more than 2^32 nonzeros in the upper triangle".into())
+            })?);
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            sym,
+            Side::Upper,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        Ok(SymmetricDirectSolver {
+            pattern,
+            col_ptr,
+            row_idx,
+            signs,
+            symbolic,
+            factor_values: Vec::new(),
+            factorised: false,
+            tolerance: 1e-12,
+            max_refinements: 10,
+        })
+    }
+
+    /// Number of entries in the factor.
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Bytes held by the factor.
+    pub fn memory_bytes(&self) -> usize {
+        self.symbolic.len_val() * 8 + (self.col_ptr.len() + self.row_idx.len()) * 4
+    }
+
+    /// Numeric factorisation of `matrix` (whose pattern must be the analysed one).
+    pub fn factorize(&mut self, matrix: &CsrMatrix) -> Result<(), DirectError> {
+        assert!(
+            Arc::ptr_eq(matrix.pattern(), &self.pattern) || **matrix.pattern() == *self.pattern
+        );
+        let n = matrix.nrows();
+        let upper: Vec<f64> = (0..n)
+            .flat_map(|j| {
+                let (cols, vals) = matrix.row(j);
+                cols.iter()
+                    .zip(vals)
+                    .filter(move |(&i, _)| i as usize <= j)
+                    .map(|(_, &v)| v)
+            })
+            .collect();
+        let a = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
+            &upper,
+        );
+        let scale = upper.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        self.factor_values.resize(self.symbolic.len_val(), 0.0);
+        let par = Par::rayon(0);
+        let params: Spec<LdltParams, f64> = Default::default();
+        let mut mem = MemBuffer::try_new(
+            self.symbolic
+                .factorize_numeric_ldlt_scratch::<f64>(par, params),
+        )
+        .map_err(|_| {
+            DirectError::Factorisation("out of memory for the factorisation workspace".into())
+        })?;
+        self.symbolic
+            .factorize_numeric_ldlt(
+                &mut self.factor_values,
+                a,
+                Side::Upper,
+                LdltRegularization {
+                    dynamic_regularization_signs: Some(&self.signs),
+                    dynamic_regularization_delta: 1e-10 * scale.max(1e-300),
+                    dynamic_regularization_epsilon: 1e-13 * scale.max(1e-300),
+                },
+                par,
+                MemStack::new(&mut mem),
+                params,
+            )
+            .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        self.factorised = true;
+        Ok(())
+    }
+
+    /// Applies the factorisation once: `x = (LDLᵀ)⁻¹ b`, in place.
+    pub fn apply_factor_in_place(&self, x: &mut [f64]) -> Result<(), DirectError> {
+        if !self.factorised {
+            return Err(DirectError::NotFactorised);
+        }
+        let n = x.len();
+        let par = Par::rayon(0);
+        let ldlt = LdltRef::new(&self.symbolic, &self.factor_values);
+        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, par));
+        let rhs = MatMut::from_column_major_slice_mut(x, n, 1);
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+        Ok(())
+    }
+
+    /// Solves `A x = b` with iterative refinement against `a` (the factorised
+    /// matrix, or one close to it: the factorisation then acts as a preconditioner
+    /// of the refinement).
+    pub fn solve_into(
+        &self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<DirectStats, DirectError> {
+        let bnorm = super::norm2(b).max(1e-300);
+        x.copy_from_slice(b);
+        self.apply_factor_in_place(x)?;
+        let mut r = vec![0.0; b.len()];
+        let mut stats = DirectStats::default();
+        loop {
+            a.mul_vec_into(x, &mut r);
+            for (ri, bi) in r.iter_mut().zip(b) {
+                *ri = bi - *ri;
+            }
+            stats.relative_residual = super::norm2(&r) / bnorm;
+            if stats.relative_residual <= self.tolerance {
+                return Ok(stats);
+            }
+            if stats.refinements == self.max_refinements {
+                return Err(DirectError::NotConverged {
+                    residual: stats.relative_residual,
+                    refinements: stats.refinements,
+                    tolerance: self.tolerance,
+                });
+            }
+            self.apply_factor_in_place(&mut r)?;
+            super::axpy(1.0, &r, x);
+            stats.refinements += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_small_saddle_point_system() {
+        // [2 1 1; 1 3 1; 1 1 0]: a 2×2 SPD block with one constraint row.
+        let t = [
+            (0, 0, 2.0),
+            (0, 1, 1.0),
+            (1, 0, 1.0),
+            (1, 1, 3.0),
+            (0, 2, 1.0),
+            (2, 0, 1.0),
+            (1, 2, 1.0),
+            (2, 1, 1.0),
+            (2, 2, 0.0),
+        ];
+        let a = CsrMatrix::from_triplets(3, 3, &t);
+        let mut s = SymmetricDirectSolver::analyse(a.pattern().clone(), vec![1, 1, -1]).unwrap();
+        s.factorize(&a).unwrap();
+        let x_exact = [1.0, -2.0, 0.5];
+        let b = a.mul_vec(&x_exact);
+        let mut x = vec![0.0; 3];
+        let stats = s.solve_into(&a, &b, &mut x).unwrap();
+        assert!(stats.relative_residual < 1e-12);
+        for i in 0..3 {
+            assert!((x[i] - x_exact[i]).abs() < 1e-12);
+        }
+    }
+}
