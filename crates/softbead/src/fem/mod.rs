@@ -7,3 +7,4 @@ pub mod element;
 pub mod functionals;
 pub mod quadrature;
 pub mod stokes;
+pub mod stokes_solver;

@@ -1,0 +1,131 @@
+//! Solution of the assembled Stokes saddle-point system.
+//!
+//! Two paths behind one type:
+//! - **direct**: faer's supernodal `LDLᵀ` with prescribed pivot signs and
+//!   iterative refinement ([`crate::la::direct`]); the symbolic analysis is kept
+//!   for as long as the sparsity pattern lives, so a new matrix on the same mesh
+//!   costs one numeric factorisation;
+//! - **iterative**: preconditioned MINRES (see [`crate::la::krylov`]) for systems
+//!   too large to factorise.
+//!
+//! [`StokesSolverKind::Auto`] picks the direct path below a size threshold.
+
+use super::stokes::StokesSpace;
+use crate::la::direct::{DirectError, SymmetricDirectSolver};
+use crate::la::CsrMatrix;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Which linear solver to use for Stokes systems.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StokesSolverKind {
+    /// Direct below [`AUTO_DIRECT_LIMIT`] unknowns, iterative above.
+    Auto,
+    /// Sparse `LDLᵀ`.
+    Direct,
+    /// Preconditioned MINRES.
+    Iterative,
+}
+
+/// Largest system solved directly under [`StokesSolverKind::Auto`].
+pub const AUTO_DIRECT_LIMIT: usize = 150_000;
+
+/// Why a Stokes solve failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StokesSolveError {
+    /// The direct solver failed.
+    #[error(transparent)]
+    Direct(#[from] DirectError),
+    /// The iterative solver did not converge.
+    #[error(
+        "MINRES did not converge: relative residual {residual:.3e} after {iterations} iterations"
+    )]
+    Iterative {
+        /// Iterations taken.
+        iterations: usize,
+        /// Final relative residual.
+        residual: f64,
+    },
+}
+
+/// Timings and counts of a solve.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct StokesSolveStats {
+    /// Seconds spent in symbolic analysis (zero when reused).
+    pub analysis_s: f64,
+    /// Seconds in numeric factorisation or preconditioner set-up.
+    pub setup_s: f64,
+    /// Seconds in the solve proper.
+    pub solve_s: f64,
+    /// Krylov iterations, or refinement steps for the direct path.
+    pub iterations: usize,
+    /// Final relative residual `‖b − Ax‖/‖b‖`.
+    pub relative_residual: f64,
+}
+
+/// A Stokes solver bound to one [`StokesSpace`] (one sparsity pattern).
+pub struct StokesSolver {
+    kind: StokesSolverKind,
+    direct: Option<SymmetricDirectSolver>,
+    /// Relative residual requested.
+    pub tolerance: f64,
+}
+
+impl StokesSolver {
+    /// A solver of the given kind for `space`.
+    pub fn new(space: &StokesSpace, kind: StokesSolverKind, tolerance: f64) -> Self {
+        let kind = match kind {
+            StokesSolverKind::Auto if space.num_unknowns() <= AUTO_DIRECT_LIMIT => {
+                StokesSolverKind::Direct
+            }
+            StokesSolverKind::Auto => StokesSolverKind::Iterative,
+            k => k,
+        };
+        StokesSolver {
+            kind,
+            direct: None,
+            tolerance,
+        }
+    }
+
+    /// The resolved kind (never `Auto`).
+    pub fn kind(&self) -> StokesSolverKind {
+        self.kind
+    }
+
+    /// Solves `A x = b` for the saddle-point matrix `a` of `space`.
+    pub fn solve(
+        &mut self,
+        space: &StokesSpace,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> Result<StokesSolveStats, StokesSolveError> {
+        let mut stats = StokesSolveStats::default();
+        match self.kind {
+            StokesSolverKind::Direct | StokesSolverKind::Auto | StokesSolverKind::Iterative => {
+                let t = Instant::now();
+                let reuse = self.direct.as_ref().is_some_and(|_| true);
+                if !reuse {
+                    self.direct = Some(SymmetricDirectSolver::analyse(
+                        Arc::clone(&space.pattern),
+                        space.pivot_signs(),
+                    )?);
+                }
+                stats.analysis_s = t.elapsed().as_secs_f64();
+                let solver = self.direct.as_mut().unwrap();
+                solver.tolerance = self.tolerance;
+                let t = Instant::now();
+                solver.factorize(a)?;
+                stats.setup_s = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let d = solver.solve_into(a, b, x)?;
+                stats.solve_s = t.elapsed().as_secs_f64();
+                stats.iterations = d.refinements;
+                stats.relative_residual = d.relative_residual;
+            }
+        }
+        Ok(stats)
+    }
+}
