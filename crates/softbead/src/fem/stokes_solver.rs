@@ -129,3 +129,36 @@ impl StokesSolver {
         Ok(stats)
     }
 }
+
+/// Assembles and solves one Stokes problem on `space`: the convenience path for
+/// checks and one-off solves.
+pub fn solve_stokes(
+    space: &super::stokes::StokesSpace,
+    mesh: &crate::mesh::QuadraticMesh,
+    viscosity: &[f64],
+    boundary: &(dyn Fn(crate::mesh::Point) -> [f64; 3] + Sync),
+    body_force: Option<&(dyn Fn(crate::mesh::Point) -> [f64; 3] + Sync)>,
+    kind: StokesSolverKind,
+    tolerance: f64,
+) -> Result<(super::stokes::StokesFields, StokesSolveStats), StokesSolveError> {
+    use super::stokes::{assemble_stokes, StokesProblem, StokesQuadrature};
+    let problem = StokesProblem {
+        viscosity,
+        boundary,
+        body_force,
+    };
+    let mut a = CsrMatrix::zeros(space.pattern.clone());
+    let mut b = vec![0.0; space.num_unknowns()];
+    assemble_stokes(
+        space,
+        mesh,
+        &problem,
+        &StokesQuadrature::default(),
+        Some(&mut a),
+        &mut b,
+    );
+    let mut solver = StokesSolver::new(space, kind, tolerance);
+    let mut x = vec![0.0; space.num_unknowns()];
+    let stats = solver.solve(space, &a, &b, &mut x)?;
+    Ok((space.unpack(&x, boundary), stats))
+}
