@@ -61,10 +61,14 @@ impl QuadraticMesh {
     /// (e.g. the radial projection onto the sphere) from the edge midpoints.
     pub fn curved(linear: TetMesh, onto_surface: impl Fn(Point) -> Point) -> Self {
         let mut m = QuadraticMesh::straight(linear);
+        let mut moved = vec![false; m.edges.len()];
         for face in m.interface_faces() {
             for node in &m.face_nodes(&face)[3..] {
                 let e = *node as usize - m.num_vertices();
-                m.edge_points[e] = onto_surface(m.edge_points[e]);
+                // An edge is shared by two interface faces: map it once.
+                if !std::mem::replace(&mut moved[e], true) {
+                    m.edge_points[e] = onto_surface(m.edge_points[e]);
+                }
             }
         }
         m
