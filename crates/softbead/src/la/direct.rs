@@ -247,3 +247,77 @@ mod tests {
         }
     }
 }
+
+/// A reusable sparse LU factorisation (faer, with partial pivoting and a
+/// fill-reducing column ordering) for general square matrices of one pattern.
+///
+/// The CSR arrays of `A` are the CSC arrays of `Aᵀ`; faer factorises `Aᵀ` and
+/// solves with its transpose, so no copy of the pattern is made.
+pub struct SparseLu {
+    pattern: Arc<SparsityPattern>,
+    col_ptr: Vec<u32>,
+    symbolic: faer::sparse::linalg::solvers::SymbolicLu<u32>,
+    numeric: Option<faer::sparse::linalg::solvers::Lu<u32, f64>>,
+}
+
+impl SparseLu {
+    /// Symbolic analysis of `pattern`.
+    pub fn analyse(pattern: Arc<SparsityPattern>) -> Result<Self, DirectError> {
+        let n = pattern.nrows();
+        assert_eq!(n, pattern.ncols());
+        let col_ptr = pattern
+            .row_ptr()
+            .iter()
+            .map(|&p| u32::try_from(p).map_err(|_| DirectError::Factorisation("more than 2^32 nonzeros".into())))
+            .collect::<Result<Vec<_>, _>>()?;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, pattern.col_idx());
+        let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(sym)
+            .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        Ok(SparseLu { pattern, col_ptr, symbolic, numeric: None })
+    }
+
+    /// Numeric factorisation of `matrix` (with the analysed pattern).
+    pub fn factorize(&mut self, matrix: &CsrMatrix) -> Result<(), DirectError> {
+        assert!(Arc::ptr_eq(matrix.pattern(), &self.pattern) || **matrix.pattern() == *self.pattern);
+        let n = matrix.nrows();
+        let at = SparseColMatRef::new(
+            SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, self.pattern.col_idx()),
+            matrix.values(),
+        );
+        let lu = faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), at)
+            .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        self.numeric = Some(lu);
+        Ok(())
+    }
+
+    /// Solves `A X = B` in place for the columns of `rhs` (column-major, `n × k`).
+    pub fn solve_in_place(&self, rhs: &mut [f64], num_rhs: usize) -> Result<(), DirectError> {
+        use faer::linalg::solvers::SolveCore;
+        let lu = self.numeric.as_ref().ok_or(DirectError::NotFactorised)?;
+        let n = self.pattern.nrows();
+        assert_eq!(rhs.len(), n * num_rhs);
+        let m = MatMut::from_column_major_slice_mut(rhs, n, num_rhs);
+        lu.solve_transpose_in_place_with_conj(Conj::No, m);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod lu_tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_a_nonsymmetric_system_with_two_right_hand_sides() {
+        let t = [(0, 0, 4.0), (0, 1, 1.0), (1, 0, -2.0), (1, 1, 3.0), (1, 2, 1.0), (2, 1, 0.5), (2, 2, 2.0)];
+        let a = CsrMatrix::from_triplets(3, 3, &t);
+        let mut lu = SparseLu::analyse(a.pattern().clone()).unwrap();
+        lu.factorize(&a).unwrap();
+        let x1 = [1.0, 2.0, 3.0];
+        let x2 = [-1.0, 0.5, 0.25];
+        let mut rhs: Vec<f64> = a.mul_vec(&x1).into_iter().chain(a.mul_vec(&x2)).collect();
+        lu.solve_in_place(&mut rhs, 2).unwrap();
+        for i in 0..3 {
+            assert!((rhs[i] - x1[i]).abs() < 1e-13 && (rhs[3 + i] - x2[i]).abs() < 1e-13);
+        }
+    }
+}
