@@ -9,8 +9,10 @@
 //! - [`physics`], [`analysis`]: constitutive models; particle shape metrics;
 //! - [`io`]: VTU/PVD and CSV writers over `std::io::Write`.
 
+pub mod analysis;
 pub mod bench;
 pub mod fem;
 pub mod io;
 pub mod la;
 pub mod mesh;
+pub mod physics;

@@ -18,6 +18,7 @@
 
 use crate::fem::quadrature::Quadrature;
 use crate::mesh::{cross, Point, QuadraticMesh};
+use crate::physics::tensor::symmetric_eigenvalues3;
 
 /// Shape metrics of a closed surface.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -156,32 +157,6 @@ pub fn particle_surface(mesh: &QuadraticMesh) -> Vec<[Point; 6]> {
         .iter()
         .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
         .collect()
-}
-
-/// Eigenvalues of a symmetric 3×3 matrix (trigonometric closed form).
-pub fn symmetric_eigenvalues3(m: [[f64; 3]; 3]) -> [f64; 3] {
-    let p1 = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
-    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
-    let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
-    if p2 <= 1e-300 {
-        return [q; 3];
-    }
-    let p = (p2 / 6.0).sqrt();
-    let mut bm = m;
-    for (i, row) in bm.iter_mut().enumerate() {
-        row[i] -= q;
-        for v in row.iter_mut() {
-            *v /= p;
-        }
-    }
-    let det = bm[0][0] * (bm[1][1] * bm[2][2] - bm[1][2] * bm[2][1])
-        - bm[0][1] * (bm[1][0] * bm[2][2] - bm[1][2] * bm[2][0])
-        + bm[0][2] * (bm[1][0] * bm[2][1] - bm[1][1] * bm[2][0]);
-    let r = (0.5 * det).clamp(-1.0, 1.0);
-    let phi = r.acos() / 3.0;
-    let e1 = q + 2.0 * p * phi.cos();
-    let e3 = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
-    [e1, 3.0 * q - e1 - e3, e3]
 }
 
 #[cfg(test)]

@@ -25,6 +25,17 @@ pub struct DofMap {
 }
 
 impl DofMap {
+    /// A dofmap from a flat cell-dof array.
+    pub fn from_parts(dofs_per_cell: usize, cell_dofs: Vec<u32>, num_dofs: usize) -> Self {
+        assert_eq!(cell_dofs.len() % dofs_per_cell, 0);
+        debug_assert!(cell_dofs.iter().all(|&d| (d as usize) < num_dofs));
+        DofMap {
+            dofs_per_cell,
+            cell_dofs,
+            num_dofs,
+        }
+    }
+
     /// Dofs per cell.
     pub fn dofs_per_cell(&self) -> usize {
         self.dofs_per_cell

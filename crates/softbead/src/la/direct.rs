@@ -268,24 +268,35 @@ impl SparseLu {
         let col_ptr = pattern
             .row_ptr()
             .iter()
-            .map(|&p| u32::try_from(p).map_err(|_| DirectError::Factorisation("more than 2^32 nonzeros".into())))
+            .map(|&p| {
+                u32::try_from(p)
+                    .map_err(|_| DirectError::Factorisation("more than 2^32 nonzeros".into()))
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, pattern.col_idx());
         let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(sym)
             .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
-        Ok(SparseLu { pattern, col_ptr, symbolic, numeric: None })
+        Ok(SparseLu {
+            pattern,
+            col_ptr,
+            symbolic,
+            numeric: None,
+        })
     }
 
     /// Numeric factorisation of `matrix` (with the analysed pattern).
     pub fn factorize(&mut self, matrix: &CsrMatrix) -> Result<(), DirectError> {
-        assert!(Arc::ptr_eq(matrix.pattern(), &self.pattern) || **matrix.pattern() == *self.pattern);
+        assert!(
+            Arc::ptr_eq(matrix.pattern(), &self.pattern) || **matrix.pattern() == *self.pattern
+        );
         let n = matrix.nrows();
         let at = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, self.pattern.col_idx()),
             matrix.values(),
         );
-        let lu = faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), at)
-            .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        let lu =
+            faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), at)
+                .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
         self.numeric = Some(lu);
         Ok(())
     }
@@ -308,7 +319,15 @@ mod lu_tests {
 
     #[test]
     fn lu_solves_a_nonsymmetric_system_with_two_right_hand_sides() {
-        let t = [(0, 0, 4.0), (0, 1, 1.0), (1, 0, -2.0), (1, 1, 3.0), (1, 2, 1.0), (2, 1, 0.5), (2, 2, 2.0)];
+        let t = [
+            (0, 0, 4.0),
+            (0, 1, 1.0),
+            (1, 0, -2.0),
+            (1, 1, 3.0),
+            (1, 2, 1.0),
+            (2, 1, 0.5),
+            (2, 2, 2.0),
+        ];
         let a = CsrMatrix::from_triplets(3, 3, &t);
         let mut lu = SparseLu::analyse(a.pattern().clone()).unwrap();
         lu.factorize(&a).unwrap();

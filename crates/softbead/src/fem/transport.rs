@@ -1,0 +1,119 @@
+//! Implicit SUPG transport of P1 fields on one subdomain, in the ALE frame.
+//!
+//! One backward-Euler step of `∂c/∂t + w·∇c = 0` (for each component of `c`;
+//! `w = u − u_m` is the velocity relative to the moving mesh): find `c ∈ P1(Ω_s)`
+//! with
+//!
+//! ```text
+//!   Σ_K ∫_K (c/Δt + w·∇c) (ψ + δ_K w·∇ψ) = Σ_K ∫_K (cⁿ/Δt) (ψ + δ_K w·∇ψ)    ∀ψ,
+//!   δ_K = ((2/Δt)² + (2|w|/h_K)²)^(−1/2),   h_K = (6√2 |K|)^(1/3)
+//! ```
+//!
+//! (streamline-upwind Petrov–Galerkin, Brooks & Hughes 1982, with the
+//! time-dependent parameter of Shakib & Hughes 1991; `h_K` is the edge of the
+//! regular tetrahedron of the cell's volume). No inflow boundary condition is
+//! needed where `w·n = 0`, which holds on the particle surface (it moves with the
+//! material's normal velocity) and on the walls. All components share one matrix,
+//! factorised once per step.
+
+use super::assembly::SharedSink;
+use super::element::{MapAtPoint, Tabulation, BARYCENTRIC_GRAD, P2_NODES};
+use super::quadrature::Quadrature;
+use super::subdomain::SubdomainSpace;
+use crate::la::direct::{DirectError, SparseLu};
+use crate::la::CsrMatrix;
+use crate::mesh::QuadraticMesh;
+
+/// A reusable SUPG transport solver on one subdomain.
+pub struct Transport {
+    matrix: CsrMatrix,
+    lu: SparseLu,
+    tab: Tabulation,
+}
+
+impl Transport {
+    /// Analyses the pattern of `space` (once per mesh).
+    pub fn new(space: &SubdomainSpace) -> Result<Self, DirectError> {
+        Ok(Transport {
+            matrix: CsrMatrix::zeros(space.pattern.clone()),
+            lu: SparseLu::analyse(space.pattern.clone())?,
+            tab: Tabulation::new(Quadrature::tetrahedron(3)),
+        })
+    }
+
+    /// One step of length `dt`: `old` holds `N` components per dof; `relative_velocity(cell, p2_values)`
+    /// gives `w` at a quadrature point. Returns the new values.
+    pub fn step<const N: usize>(
+        &mut self,
+        space: &SubdomainSpace,
+        mesh: &QuadraticMesh,
+        dt: f64,
+        old: &[[f64; N]],
+        relative_velocity: impl Fn(usize, &[f64; P2_NODES]) -> [f64; 3] + Sync,
+    ) -> Result<Vec<[f64; N]>, DirectError> {
+        let n = space.num_dofs();
+        assert_eq!(old.len(), n);
+        let mut rhs = vec![0.0; N * n];
+        self.matrix.fill_zero();
+        {
+            let tab = &self.tab;
+            let sink = SharedSink::new(Some(&mut self.matrix), Some(&mut rhs));
+            space.colouring.for_each(|k| {
+                let c = space.cells[k] as usize;
+                let x = mesh.cell_geometry(c);
+                let d = space.dofmap.cell(k);
+                // Cell size from its volume.
+                let mut volume = 0.0;
+                let maps: Vec<MapAtPoint> = (0..tab.len())
+                    .map(|q| MapAtPoint::new(&x, &tab.p2_grad[q]))
+                    .collect();
+                for (q, map) in maps.iter().enumerate() {
+                    volume += tab.rule.weights[q] * map.det_j;
+                }
+                let h = (6.0 * std::f64::consts::SQRT_2 * volume).cbrt();
+                let mut a = [[0.0; 4]; 4];
+                let mut b = [[0.0; N]; 4];
+                for (q, map) in maps.iter().enumerate() {
+                    let w_q = tab.rule.weights[q] * map.det_j;
+                    let psi = &tab.p1[q];
+                    let grad: [[f64; 3]; 4] =
+                        std::array::from_fn(|i| map.gradient(BARYCENTRIC_GRAD[i]));
+                    let w = relative_velocity(c, &tab.p2[q]);
+                    let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                    let delta = 1.0 / ((2.0 / dt).powi(2) + (2.0 * speed / h).powi(2)).sqrt();
+                    let w_grad: [f64; 4] = std::array::from_fn(|i| {
+                        w[0] * grad[i][0] + w[1] * grad[i][1] + w[2] * grad[i][2]
+                    });
+                    let mut c_old = [0.0; N];
+                    for j in 0..4 {
+                        for m in 0..N {
+                            c_old[m] += psi[j] * old[d[j] as usize][m];
+                        }
+                    }
+                    for i in 0..4 {
+                        let test = psi[i] + delta * w_grad[i];
+                        for j in 0..4 {
+                            a[i][j] += w_q * (psi[j] / dt + w_grad[j]) * test;
+                        }
+                        for m in 0..N {
+                            b[i][m] += w_q * c_old[m] / dt * test;
+                        }
+                    }
+                }
+                for i in 0..4 {
+                    for j in 0..4 {
+                        sink.add_matrix(d[i] as usize, d[j], a[i][j]);
+                    }
+                    for m in 0..N {
+                        sink.add_vector(m * n + d[i] as usize, b[i][m]);
+                    }
+                }
+            });
+        }
+        self.lu.factorize(&self.matrix)?;
+        self.lu.solve_in_place(&mut rhs, N)?;
+        Ok((0..n)
+            .map(|i| std::array::from_fn(|m| rhs[m * n + i]))
+            .collect())
+    }
+}
