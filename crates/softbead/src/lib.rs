@@ -9,6 +9,7 @@
 //! - [`physics`], [`analysis`]: constitutive models; particle shape metrics;
 //! - [`io`]: VTU/PVD and CSV writers over `std::io::Write`.
 
+pub mod ale;
 pub mod analysis;
 pub mod bench;
 pub mod fem;

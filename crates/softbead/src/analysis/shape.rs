@@ -16,6 +16,7 @@
 //! `W = √(5 M_zz)`, `D = (L − B)/(L + B)`, and `θ` is the angle of `L`'s axis
 //! from `+x`, in degrees, in `(−90, 90]`.
 
+use crate::fem::element::p2_triangle;
 use crate::fem::quadrature::Quadrature;
 use crate::mesh::{cross, Point, QuadraticMesh};
 use crate::physics::tensor::symmetric_eigenvalues3;
@@ -43,27 +44,6 @@ pub struct ShapeMetrics {
     pub theta_deg: f64,
 }
 
-/// Six-node triangle shape functions at `(s, t)`: vertices, then edges (0,1), (1,2), (2,0).
-fn triangle_p2(s: f64, t: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
-    let l = [1.0 - s - t, s, t];
-    let dl_ds = [-1.0, 1.0, 0.0];
-    let dl_dt = [-1.0, 0.0, 1.0];
-    let mut v = [0.0; 6];
-    let mut ds = [0.0; 6];
-    let mut dt = [0.0; 6];
-    for i in 0..3 {
-        v[i] = l[i] * (2.0 * l[i] - 1.0);
-        ds[i] = (4.0 * l[i] - 1.0) * dl_ds[i];
-        dt[i] = (4.0 * l[i] - 1.0) * dl_dt[i];
-    }
-    for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
-        v[3 + k] = 4.0 * l[a] * l[b];
-        ds[3 + k] = 4.0 * (l[a] * dl_ds[b] + l[b] * dl_ds[a]);
-        dt[3 + k] = 4.0 * (l[a] * dl_dt[b] + l[b] * dl_dt[a]);
-    }
-    (v, ds, dt)
-}
-
 /// Moments `(V, ∫x dV, ∫xxᵀ dV)` of the region enclosed by six-node triangles
 /// (outward oriented), with coordinates taken relative to `origin`.
 fn moments(triangles: &[[Point; 6]], origin: Point) -> (f64, [f64; 3], [[f64; 3]; 3]) {
@@ -71,7 +51,7 @@ fn moments(triangles: &[[Point; 6]], origin: Point) -> (f64, [f64; 3], [[f64; 3]
     let tab: Vec<_> = rule
         .points
         .iter()
-        .map(|p| triangle_p2(p[0], p[1]))
+        .map(|p| p2_triangle(p[0], p[1]))
         .collect();
     let mut vol = 0.0;
     let mut first = [0.0; 3];

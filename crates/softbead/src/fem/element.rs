@@ -183,6 +183,28 @@ pub fn map_point(nodes: &[Point; P2_NODES], values: &[f64; P2_NODES]) -> Point {
     x
 }
 
+/// Six-node triangle shape functions and their `s`, `t` derivatives at `(s, t)`:
+/// vertices, then edges (0,1), (1,2), (2,0) (VTK's quadratic-triangle order).
+pub fn p2_triangle(s: f64, t: f64) -> ([f64; 6], [f64; 6], [f64; 6]) {
+    let l = [1.0 - s - t, s, t];
+    let dl_ds = [-1.0, 1.0, 0.0];
+    let dl_dt = [-1.0, 0.0, 1.0];
+    let mut v = [0.0; 6];
+    let mut ds = [0.0; 6];
+    let mut dt = [0.0; 6];
+    for i in 0..3 {
+        v[i] = l[i] * (2.0 * l[i] - 1.0);
+        ds[i] = (4.0 * l[i] - 1.0) * dl_ds[i];
+        dt[i] = (4.0 * l[i] - 1.0) * dl_dt[i];
+    }
+    for (k, (a, b)) in [(0, 1), (1, 2), (2, 0)].into_iter().enumerate() {
+        v[3 + k] = 4.0 * l[a] * l[b];
+        ds[3 + k] = 4.0 * (l[a] * dl_ds[b] + l[b] * dl_ds[a]);
+        dt[3 + k] = 4.0 * (l[a] * dl_dt[b] + l[b] * dl_dt[a]);
+    }
+    (v, ds, dt)
+}
+
 /// Reference coordinates of the ten P2 nodes.
 pub fn p2_reference_nodes() -> [[f64; 3]; P2_NODES] {
     let v = [

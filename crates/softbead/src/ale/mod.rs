@@ -1,0 +1,3 @@
+//! Arbitrary Lagrangian–Eulerian machinery: mesh motion, remeshing, field transfer.
+
+pub mod motion;
