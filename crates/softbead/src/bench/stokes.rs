@@ -90,6 +90,7 @@ pub fn run(
         viscosity: &viscosity,
         boundary: &couette,
         body_force: None,
+        stress: None,
     };
     let t = Instant::now();
     let mut a = CsrMatrix::zeros(space.pattern.clone());

@@ -24,6 +24,7 @@ use super::element::{MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use crate::la::{CsrMatrix, SparsityPattern};
 use crate::mesh::{periodic::PeriodicMap, Point, QuadraticMesh, Subdomain};
+use crate::physics::tensor::Sym3;
 use std::sync::Arc;
 
 /// Marker for a velocity dof with a prescribed value.
@@ -42,6 +43,8 @@ pub enum PressureLevel {
 pub struct StokesSpace {
     /// P2 scalar dofmap (one dof per node and component).
     pub velocity: DofMap,
+    /// The velocity dof of every geometry node.
+    pub node_dof: Vec<u32>,
     /// P1 pressure dofmap, split across the particle surface.
     pub pressure: DofMap,
     /// For each pressure dof: its master vertex and subdomain.
@@ -96,6 +99,7 @@ impl StokesSpace {
         ));
         StokesSpace {
             velocity,
+            node_dof,
             pressure,
             pressure_keys,
             velocity_position,
@@ -242,6 +246,9 @@ pub struct StokesProblem<'a> {
     pub boundary: &'a (dyn Fn(Point) -> [f64; 3] + Sync),
     /// Body force, if any.
     pub body_force: Option<&'a (dyn Fn(Point) -> [f64; 3] + Sync)>,
+    /// A given (explicit) stress `s`, linear in each cell: its values at the four
+    /// vertices of a cell, or `None` where it vanishes. Enters as `−∫ s:∇v`.
+    pub stress: Option<&'a (dyn Fn(usize) -> Option<[Sym3; 4]> + Sync)>,
 }
 
 /// Quadrature for the Stokes forms: degree 2 is exact on affine cells (the
@@ -287,6 +294,7 @@ pub fn stokes_cell_into(
     mu: f64,
     tab: &Tabulation,
     body_force: Option<&(dyn Fn(Point) -> [f64; 3] + Sync)>,
+    stress: Option<&[Sym3; 4]>,
     out: &mut LocalStokes,
 ) {
     let mut grads = [[0.0; 3]; P2_NODES];
@@ -321,6 +329,20 @@ pub fn stokes_cell_into(
             for j in 0..P2_NODES {
                 for b in 0..3 {
                     out.b[k][3 * j + b] -= wk * grads[j][b];
+                }
+            }
+        }
+        if let Some(nodal) = stress {
+            let mut sq = [0.0; 6];
+            for k in 0..4 {
+                for m in 0..6 {
+                    sq[m] += psi[k] * nodal[k][m];
+                }
+            }
+            let sm = crate::physics::tensor::sym_to_mat(&sq);
+            for i in 0..P2_NODES {
+                for a in 0..3 {
+                    out.f[3 * i + a] -= w * (sm[a][0] * grads[i][0] + sm[a][1] * grads[i][1] + sm[a][2] * grads[i][2]);
                 }
             }
         }
@@ -367,6 +389,7 @@ pub fn assemble_stokes(
     let sink = SharedSink::new(matrix, Some(rhs));
     space.colouring.for_each(|c| {
         let x = mesh.cell_geometry(c);
+        let stress = problem.stress.and_then(|s| s(c));
         let tab = if problem.body_force.is_none() && mesh.is_affine(c) {
             &quadrature.affine
         } else {
@@ -378,6 +401,7 @@ pub fn assemble_stokes(
             problem.viscosity[c],
             tab,
             problem.body_force,
+            stress.as_ref(),
             &mut local,
         );
         let vd = space.velocity.cell(c);
@@ -482,6 +506,7 @@ mod tests {
             viscosity: &viscosity,
             boundary: &exact,
             body_force: None,
+            stress: None,
         };
         let mut a = CsrMatrix::zeros(space.pattern.clone());
         let mut b = vec![0.0; space.num_unknowns()];

@@ -146,6 +146,7 @@ pub fn solve_stokes(
         viscosity,
         boundary,
         body_force,
+        stress: None,
     };
     let mut a = CsrMatrix::zeros(space.pattern.clone());
     let mut b = vec![0.0; space.num_unknowns()];
