@@ -16,10 +16,15 @@
 //!   h(x) = at_particle + (far − at_particle)·min(d(x)/grading_distance, 1)  outside,
 //! ```
 //!
-//! with `d` the distance from the particle surface (gmsh `Distance` + `Threshold`
-//! fields, the interior via a `Restrict`ed constant and a `Min`); the same field
-//! grades the wall and periodic-face triangulations. Sizes from points, curvature or
-//! boundary extension are switched off. gmsh runs
+//! with `d` the distance from the particle surface and from those of its periodic
+//! images that come within `grading_distance` of the box (gmsh `Distance` +
+//! `Threshold` fields, the interior via a `Restrict`ed constant and a `Min`). The
+//! images matter because a periodic face's triangulation is copied from its partner:
+//! without them a particle near `x = +Lx/2` would face the coarse copy of
+//! `x = −Lx/2`. The same field grades the wall and periodic-face triangulations.
+//! gmsh's 3D refinement overshoots the size field by about 1.27, so the field is
+//! scaled by [`SIZE_FACTOR`]. Sizes from points, curvature or boundary extension are
+//! switched off. gmsh runs
 //! `gmsh -3 -nt <threads> -format msh22 -o out.msh domain.geo` in a scratch
 //! directory; the ASCII MSH 2.2 output is parsed, the particle points are
 //! identified by their coordinates and put first (bit-identical, see
@@ -112,8 +117,12 @@ impl Gmsh {
         particle: &SurfaceMesh,
         sizes: &MeshSizes,
     ) -> Result<TetMesh, MeshError> {
-        write_file(&dir.join(SURFACE_FILE), &surface_msh(particle))?;
-        write_file(&dir.join(GEO_FILE), &geo_script(domain, sizes))?;
+        let images = periodic_images(domain, particle, sizes);
+        write_file(&dir.join(SURFACE_FILE), &surface_msh(particle, &images))?;
+        write_file(
+            &dir.join(GEO_FILE),
+            &geo_script(domain, sizes, images.len()),
+        )?;
         let output_path = dir.join(OUTPUT_FILE);
         // A stale output from an earlier run in a kept directory must not be read.
         if output_path.exists() {
@@ -182,33 +191,77 @@ impl Gmsh {
 }
 
 /// The particle surface as an MSH 2.2 ASCII file: nodes `1..=n` in point order,
-/// triangles on elementary and physical entity [`PARTICLE_SURFACE`].
-fn surface_msh(particle: &SurfaceMesh) -> String {
-    let mut s = String::with_capacity(64 * (particle.num_points() + particle.num_triangles()));
+/// triangles on elementary and physical entity [`PARTICLE_SURFACE`]; then one copy
+/// per `images` shift on elementary entity `PARTICLE_SURFACE + k + 1` with no
+/// physical group (they only feed the distance field and are not saved).
+fn surface_msh(particle: &SurfaceMesh, images: &[Point]) -> String {
+    let (np, nt) = (particle.num_points(), particle.num_triangles());
+    let copies = 1 + images.len();
+    let mut s = String::with_capacity(64 * copies * (np + nt));
     s.push_str("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n");
-    let _ = writeln!(s, "$Nodes\n{}", particle.num_points());
-    for (i, p) in particle.points.iter().enumerate() {
-        // `{:e}` prints the shortest representation that reads back bit-identically.
-        let _ = writeln!(s, "{} {:e} {:e} {:e}", i + 1, p[0], p[1], p[2]);
+    let _ = writeln!(s, "$Nodes\n{}", copies * np);
+    for (k, shift) in std::iter::once([0.0; 3])
+        .chain(images.iter().copied())
+        .enumerate()
+    {
+        for (i, p) in particle.points.iter().enumerate() {
+            // `{:e}` prints the shortest representation that reads back bit-identically.
+            let q = [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]];
+            let _ = writeln!(s, "{} {:e} {:e} {:e}", k * np + i + 1, q[0], q[1], q[2]);
+        }
     }
-    let _ = writeln!(s, "$EndNodes\n$Elements\n{}", particle.num_triangles());
-    for (i, t) in particle.triangles.iter().enumerate() {
-        let tag = PARTICLE_SURFACE;
-        let _ = writeln!(
-            s,
-            "{} 2 2 {tag} {tag} {} {} {}",
-            i + 1,
-            t[0] + 1,
-            t[1] + 1,
-            t[2] + 1
-        );
+    let _ = writeln!(s, "$EndNodes\n$Elements\n{}", copies * nt);
+    for k in 0..copies {
+        let (physical, elementary) = if k == 0 {
+            (PARTICLE_SURFACE, PARTICLE_SURFACE)
+        } else {
+            (0, PARTICLE_SURFACE + k as u32)
+        };
+        let offset = (k * np + 1) as u64;
+        for (i, t) in particle.triangles.iter().enumerate() {
+            let [a, b, c] = t.map(|v| v as u64 + offset);
+            let id = k * nt + i + 1;
+            let _ = writeln!(s, "{id} 2 2 {physical} {elementary} {a} {b} {c}");
+        }
     }
     s.push_str("$EndElements\n");
     s
 }
 
+/// The periodic shifts `(i·Lx, 0, k·Lz)`, `(i, k) ≠ (0, 0)`, that bring a copy of the
+/// particle within `grading_distance` of the box: those copies must refine the
+/// periodic faces too, or a face's triangulation, copied from its partner, would
+/// ignore a particle close to it.
+fn periodic_images(domain: &BoxDomain, particle: &SurfaceMesh, sizes: &MeshSizes) -> Vec<Point> {
+    let (lo, hi) = (domain.min(), domain.max());
+    let mut pmin = [f64::INFINITY; 3];
+    let mut pmax = [f64::NEG_INFINITY; 3];
+    for p in &particle.points {
+        for a in 0..3 {
+            pmin[a] = pmin[a].min(p[a]);
+            pmax[a] = pmax[a].max(p[a]);
+        }
+    }
+    let mut images = Vec::new();
+    for i in -1..=1 {
+        for k in -1..=1 {
+            if i == 0 && k == 0 {
+                continue;
+            }
+            let shift = [i as f64 * domain.length_x, 0.0, k as f64 * domain.length_z];
+            let gap = (0..3)
+                .map(|a| (lo[a] - (pmax[a] + shift[a])).max((pmin[a] + shift[a]) - hi[a]))
+                .fold(0.0_f64, f64::max);
+            if gap < sizes.grading_distance {
+                images.push(shift);
+            }
+        }
+    }
+    images
+}
+
 /// The gmsh script: box, periodicity, volumes, physical groups, size field.
-fn geo_script(domain: &BoxDomain, sizes: &MeshSizes) -> String {
+fn geo_script(domain: &BoxDomain, sizes: &MeshSizes, num_images: usize) -> String {
     let (lo, hi) = (domain.min(), domain.max());
     let mut s = String::new();
     let _ = writeln!(
@@ -217,7 +270,7 @@ fn geo_script(domain: &BoxDomain, sizes: &MeshSizes) -> String {
     );
     let _ = writeln!(
         s,
-        "Merge \"{SURFACE_FILE}\"; // discrete surface {PARTICLE_SURFACE}"
+        "Merge \"{SURFACE_FILE}\"; // particle = discrete surface {PARTICLE_SURFACE}, then its periodic images"
     );
     // Corner k has coordinates (bit 0: x, bit 1: y, bit 2: z) ∈ {lo, hi}.
     let corner = |k: usize| [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { hi[a] } else { lo[a] });
@@ -294,7 +347,10 @@ fn geo_script(domain: &BoxDomain, sizes: &MeshSizes) -> String {
     let _ = writeln!(s, "Physical Volume({PARTICLE_VOLUME}) = {{2}};");
     let (at, far, grading) = (sizes.at_particle, sizes.far, sizes.grading_distance);
     let _ = writeln!(s, "Field[1] = Distance;");
-    let _ = writeln!(s, "Field[1].SurfacesList = {{{PARTICLE_SURFACE}}};");
+    let distance_to: Vec<String> = (0..=num_images as u32)
+        .map(|k| (PARTICLE_SURFACE + k).to_string())
+        .collect();
+    let _ = writeln!(s, "Field[1].SurfacesList = {{{}}};", distance_to.join(", "));
     let _ = writeln!(s, "Field[2] = Threshold;");
     let _ = writeln!(s, "Field[2].InField = 1;");
     let _ = writeln!(s, "Field[2].SizeMin = {at:e};");
@@ -776,6 +832,36 @@ mod tests {
     }
 
     #[test]
+    fn sphere_near_periodic_corner() {
+        // Close to x = +Lx/2 and z = −Lz/2: the partner faces x = −Lx/2 and z = +Lz/2
+        // must be refined by the particle's periodic images.
+        let domain = BoxDomain::new(8.0, 4.0, 8.0);
+        sphere_test(domain, [4.0 - 1.05, 0.0, -4.0 + 1.05]);
+    }
+
+    #[test]
+    fn stretched_particle_needs_delaunay_surface() {
+        // Semi-axes 2.5, 0.5, 0.8: the stretched icosphere is no longer Delaunay on
+        // the surface, and the volume mesh gets slivers with four surface vertices;
+        // flipping the surface edges first removes them.
+        let sizes = MeshSizes::default();
+        let mut particle = SurfaceMesh::sphere([0.0; 3], 1.0, sizes.at_particle).unwrap();
+        let (c, s) = (0.6_f64.cos(), 0.6_f64.sin());
+        particle.map_points(|p| {
+            let q = [2.5 * p[0], 0.5 * p[1], 0.8 * p[2]];
+            [c * q[0] - s * q[1], s * q[0] + c * q[1], q[2]]
+        });
+        let domain = BoxDomain::new(8.0, 4.0, 8.0);
+        let before = quality_report(&mesh_or_explain(&domain, &particle, &sizes));
+        let flips = particle.flip_to_delaunay(10.0);
+        let after = mesh_or_explain(&domain, &particle, &sizes);
+        let report = quality_report(&after);
+        println!("before {flips} flips:\n{before}\nafter:\n{report}");
+        assert!(before.min_radius_ratio < 0.01);
+        assert!(report.min_radius_ratio > 0.1, "{report}");
+    }
+
+    #[test]
     fn deformed_particle_meshes() {
         // An ellipsoid-like shape (semi-axes 1.4, 0.75, 0.95 turned by 30° in the
         // shear plane) with the sphere's connectivity, as after ALE motion.
@@ -867,7 +953,7 @@ mod tests {
     fn surface_file_round_trips_exactly() {
         let mut particle = SurfaceMesh::sphere([0.1, 0.2, 0.3], 1.0, 0.4).unwrap();
         particle.points[0][0] += 1e-13;
-        let msh = parse_msh22(&surface_msh(&particle)).unwrap();
+        let msh = parse_msh22(&surface_msh(&particle, &[])).unwrap();
         assert_eq!(msh.nodes.len(), particle.num_points());
         for ((tag, p), (i, q)) in msh.nodes.iter().zip(particle.points.iter().enumerate()) {
             assert_eq!(*tag as usize, i + 1);

@@ -15,7 +15,11 @@
 //!
 //! [`verify_mesh`] checks all of this; meshers call it before returning.
 //! Mesh quality is not part of the contract: callers decide with
-//! [`super::quality::check_quality`].
+//! [`super::quality::check_quality`]. Since the surface is kept, the cells touching
+//! it can only be as good as its triangles allow: a surface triangulation that is
+//! far from Delaunay (a sphere's triangulation stretched into an elongated body)
+//! yields flat cells with four surface vertices;
+//! [`SurfaceMesh::flip_to_delaunay`] repairs that before meshing.
 
 use super::periodic::{PeriodicError, PeriodicMap};
 use super::surface::{SurfaceError, SurfaceMesh};
@@ -37,6 +41,9 @@ pub trait Mesher {
 }
 
 /// Target element sizes (edge lengths), in particle radii like every length.
+///
+/// The gmsh mesher produces volume edges within about 10 % of these targets; its
+/// wall and periodic-face triangles come out somewhat finer (≈ 0.75×).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSizes {

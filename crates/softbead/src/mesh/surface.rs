@@ -285,6 +285,78 @@ impl SurfaceMesh {
         worst
     }
 
+    /// Flips edges until the triangulation is Delaunay on the surface (for every
+    /// edge, the two angles opposite it add up to at most π), keeping the points.
+    ///
+    /// Only edges whose two triangles' normals differ by at most `max_fold_deg` are
+    /// flipped, so the surface's shape changes by a small amount (a flip between
+    /// faces at angle φ moves the polyhedron by O(h²·φ) locally); edges whose flip
+    /// would duplicate an existing edge are left alone. A Delaunay surface
+    /// triangulation is what a constrained volume mesher needs to avoid slivers
+    /// with four surface vertices: anisotropic stretching of a triangulation (a
+    /// sphere's deformed into an elongated ellipsoid) breaks this property. Returns
+    /// the number of flips.
+    pub fn flip_to_delaunay(&mut self, max_fold_deg: f64) -> usize {
+        let max_fold = max_fold_deg.to_radians().cos();
+        let mut owner: HashMap<[u32; 2], usize> = HashMap::with_capacity(3 * self.triangles.len());
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for k in 0..3 {
+                owner.insert([tri[k], tri[(k + 1) % 3]], t);
+            }
+        }
+        let mut queue: Vec<[u32; 2]> = self.edges();
+        let max_flips = 10 * queue.len() + 10;
+        let mut flips = 0;
+        while let Some([a, b]) = queue.pop() {
+            let (Some(&t1), Some(&t2)) = (owner.get(&[a, b]), owner.get(&[b, a])) else {
+                continue;
+            };
+            let c = third(self.triangles[t1], a, b);
+            let d = third(self.triangles[t2], b, a);
+            if c == d || owner.contains_key(&[c, d]) || owner.contains_key(&[d, c]) {
+                continue;
+            }
+            let [pa, pb, pc, pd] = [a, b, c, d].map(|v| self.points[v as usize]);
+            let opposite = angle(pc, pa, pb) + angle(pd, pb, pa);
+            let (n1, n2) = (
+                cross(sub(pb, pa), sub(pc, pa)),
+                cross(sub(pa, pb), sub(pd, pb)),
+            );
+            let (m1, m2) = (norm(n1), norm(n2));
+            let (n3, n4) = (
+                cross(sub(pd, pa), sub(pc, pa)),
+                cross(sub(pb, pd), sub(pc, pd)),
+            );
+            // Flip only if the fold is mild and the new triangles face the same way.
+            let mild = m1 > 0.0 && m2 > 0.0 && dot(n1, n2) >= max_fold * m1 * m2;
+            let keeps_side =
+                dot(n3, n1) > 0.0 && dot(n4, n1) > 0.0 && dot(n3, n2) > 0.0 && dot(n4, n2) > 0.0;
+            if opposite <= std::f64::consts::PI * (1.0 + 1e-12) || !mild || !keeps_side {
+                continue;
+            }
+            self.triangles[t1] = [a, d, c];
+            self.triangles[t2] = [d, b, c];
+            owner.remove(&[a, b]);
+            owner.remove(&[b, a]);
+            for (e, t) in [
+                ([a, d], t1),
+                ([d, c], t1),
+                ([c, a], t1),
+                ([d, b], t2),
+                ([b, c], t2),
+                ([c, d], t2),
+            ] {
+                owner.insert(e, t);
+            }
+            flips += 1;
+            if flips >= max_flips {
+                break;
+            }
+            queue.extend([[a, d], [d, b], [b, c], [c, a]]);
+        }
+        flips
+    }
+
     /// A sphere of `radius` about `centre`, triangulated as a geodesic icosahedron
     /// with mean edge length close to `target_edge` (see the module docs). All
     /// vertices lie on the sphere, so the enclosed polyhedron is slightly smaller
@@ -335,6 +407,21 @@ impl SurfaceMesh {
         let [a, b, c] = t.map(|i| sub(self.points[i as usize], o));
         dot(a, cross(b, c)) / 6.0
     }
+}
+
+/// The vertex of triangle `t` that is neither `a` nor `b`.
+fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
+    t.into_iter().find(|&v| v != a && v != b).unwrap_or(t[0])
+}
+
+/// The angle at `apex` of the triangle (`apex`, `p`, `q`), radians.
+fn angle(apex: Point, p: Point, q: Point) -> f64 {
+    let (u, v) = (sub(p, apex), sub(q, apex));
+    let denominator = norm(u) * norm(v);
+    if denominator == 0.0 {
+        return 0.0;
+    }
+    (dot(u, v) / denominator).clamp(-1.0, 1.0).acos()
 }
 
 /// Largest supported subdivision frequency (20·n² triangles).
@@ -562,6 +649,25 @@ mod tests {
             // Euler characteristic of a sphere.
             assert_eq!(s.num_points() + s.num_triangles() - stats.num_edges, 2);
         }
+    }
+
+    #[test]
+    fn flips_restore_the_delaunay_property_and_keep_the_points() {
+        let sphere = SurfaceMesh::sphere([0.0; 3], 1.0, 0.2).unwrap();
+        assert_eq!(sphere.clone().flip_to_delaunay(10.0), 0);
+        let mut s = sphere.clone();
+        s.map_points(|p| [3.0 * p[0], 0.6 * p[1], p[2]]);
+        let volume = s.volume();
+        let flips = s.flip_to_delaunay(10.0);
+        assert!(flips > 0);
+        s.check_closed_outward().unwrap();
+        assert_eq!(s.points.len(), sphere.points.len());
+        assert!((s.volume() / volume - 1.0).abs() < 0.01);
+        assert_eq!(
+            s.flip_to_delaunay(10.0),
+            0,
+            "a second pass finds nothing to flip"
+        );
     }
 
     #[test]
