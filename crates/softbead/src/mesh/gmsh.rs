@@ -131,7 +131,13 @@ impl Gmsh {
                 source,
             })?;
         }
-        let out = Command::new(&self.program)
+        // gmsh runs in `dir`: a relative path to it must not be resolved from there.
+        let program = if self.program.is_relative() && self.program.components().count() > 1 {
+            std::path::absolute(&self.program).unwrap_or_else(|_| self.program.clone())
+        } else {
+            self.program.clone()
+        };
+        let out = Command::new(program)
             .current_dir(dir)
             .args([
                 "-3",
@@ -376,10 +382,10 @@ fn geo_script(domain: &BoxDomain, sizes: &MeshSizes, num_images: usize) -> Strin
     s
 }
 
-/// The error lines and the last lines of gmsh's output.
+/// gmsh's error lines, then the last lines of its output.
 fn output_tail(stdout: &[u8], stderr: &[u8]) -> String {
-    const NUM_LAST: usize = 12;
-    const NUM_ERRORS: usize = 10;
+    const NUM_LAST: usize = 6;
+    const NUM_ERRORS: usize = 15;
     let text = format!(
         "{}\n{}",
         String::from_utf8_lossy(stdout),
@@ -387,12 +393,13 @@ fn output_tail(stdout: &[u8], stderr: &[u8]) -> String {
     );
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     let first_last = lines.len().saturating_sub(NUM_LAST);
-    let errors = lines[..first_last]
+    let mut tail: Vec<&str> = lines[..first_last]
         .iter()
         .filter(|l| l.starts_with("Error"))
-        .take(NUM_ERRORS);
-    let mut tail: Vec<&str> = errors.copied().collect();
-    if tail.len() < lines[..first_last].len() && first_last > 0 {
+        .take(NUM_ERRORS)
+        .copied()
+        .collect();
+    if first_last > 0 {
         tail.push("...");
     }
     tail.extend_from_slice(&lines[first_last..]);
@@ -437,7 +444,8 @@ fn parse_msh22(text: &str) -> Result<Msh, (usize, String)> {
             }
             "$Nodes" => {
                 let count = read_count(&mut lines, "$Nodes")?;
-                msh.nodes.reserve(count);
+                // The count comes from the file: don't trust it for allocation.
+                msh.nodes.reserve(count.min(text.len() / 8));
                 for _ in 0..count {
                     let (ln, l) = next(&mut lines, "$Nodes")?;
                     let f: Vec<&str> = l.split_whitespace().collect();
@@ -907,6 +915,18 @@ mod tests {
         let err = nowhere.mesh(&domain, &good, &sizes).unwrap_err();
         assert!(matches!(err, MeshError::ProgramNotFound { .. }), "{err}");
         assert!(err.to_string().contains("apt-get install gmsh"), "{err}");
+    }
+
+    #[test]
+    fn output_tail_keeps_errors_and_last_lines() {
+        let out: String = (0..30).map(|i| format!("Info    : line {i}\n")).collect();
+        let err = "Error   : PLC Error: A segment and a facet intersect\n";
+        let tail = output_tail(format!("{err}{out}").as_bytes(), b"");
+        assert!(tail.starts_with("Error   : PLC"), "{tail}");
+        assert!(
+            tail.ends_with("line 29") && !tail.contains("line 3\n"),
+            "{tail}"
+        );
     }
 
     #[test]

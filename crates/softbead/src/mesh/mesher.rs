@@ -212,14 +212,38 @@ pub enum MeshError {
     },
 }
 
-/// Checks that `particle` is a closed, outward surface lying inside `domain` with at
-/// least `MIN_GAP_FRACTION · at_particle` clearance from every box face.
+/// Checks that the sizes and the box are valid and that `particle` is a closed,
+/// outward surface lying inside `domain` with at least
+/// `MIN_GAP_FRACTION · at_particle` clearance from every box face. Self-intersection
+/// is not checked here (gmsh reports it).
 pub fn check_particle_in_box(
     domain: &BoxDomain,
     particle: &SurfaceMesh,
     sizes: &MeshSizes,
 ) -> Result<(), MeshError> {
     sizes.validate()?;
+    for (name, value) in [
+        ("domain.length_x", domain.length_x),
+        ("domain.height", domain.height),
+        ("domain.length_z", domain.length_z),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(MeshError::InvalidParameter {
+                name,
+                value,
+                expected: "a positive finite length",
+            });
+        }
+    }
+    for value in domain.centre_xz {
+        if !value.is_finite() {
+            return Err(MeshError::InvalidParameter {
+                name: "domain.centre_xz",
+                value,
+                expected: "finite coordinates",
+            });
+        }
+    }
     particle.check_closed_outward()?;
     let (lo, hi) = (domain.min(), domain.max());
     let required = MIN_GAP_FRACTION * sizes.at_particle;

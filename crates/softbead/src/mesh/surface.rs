@@ -112,6 +112,11 @@ impl SurfaceMesh {
     /// The enclosed volume (divergence theorem; positive for outward normals).
     ///
     /// Meaningful only for a closed surface (see [`SurfaceMesh::check_closed`]).
+    ///
+    /// # Panics
+    /// If a triangle refers to a missing point ([`SurfaceMesh::check_closed`] reports
+    /// that as an error); likewise [`SurfaceMesh::centroid`],
+    /// [`SurfaceMesh::min_angle_deg`] and [`SurfaceMesh::flip_to_delaunay`].
     pub fn volume(&self) -> f64 {
         let Some(&o) = self.points.first() else {
             return 0.0;
