@@ -17,3 +17,4 @@ pub mod io;
 pub mod la;
 pub mod mesh;
 pub mod physics;
+pub mod verification;

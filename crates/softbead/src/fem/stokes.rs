@@ -342,7 +342,10 @@ pub fn stokes_cell_into(
             let sm = crate::physics::tensor::sym_to_mat(&sq);
             for i in 0..P2_NODES {
                 for a in 0..3 {
-                    out.f[3 * i + a] -= w * (sm[a][0] * grads[i][0] + sm[a][1] * grads[i][1] + sm[a][2] * grads[i][2]);
+                    out.f[3 * i + a] -= w
+                        * (sm[a][0] * grads[i][0]
+                            + sm[a][1] * grads[i][1]
+                            + sm[a][2] * grads[i][2]);
                 }
             }
         }

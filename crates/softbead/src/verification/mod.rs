@@ -1,0 +1,91 @@
+//! The verification suite behind `softbead verify`: checks with known answers.
+//!
+//! Each check computes one number with the production code paths and compares it
+//! with a known value or bound (exactness to round-off, observed convergence
+//! rates, closed-form solutions). Checks are grouped; a group may yield several
+//! checks (e.g. one per mesh level plus the observed rate).
+
+pub mod discretisation;
+pub mod stokes;
+
+/// The outcome of one check.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Check {
+    /// Stable name, `group/what`.
+    pub name: String,
+    /// The computed value.
+    pub value: f64,
+    /// What it is compared with, as text (`"< 1e-12"`, `">= 2.8"`, `"= 0.739 ± 0.5%"`).
+    pub expected: String,
+    /// Whether the value meets the expectation.
+    pub passed: bool,
+    /// Extra context for people (mesh sizes, iterations…).
+    #[serde(skip_serializing_if = "String::is_empty")]
+    pub detail: String,
+}
+
+impl Check {
+    /// Passes when `value < bound`.
+    pub fn below(name: impl Into<String>, value: f64, bound: f64) -> Self {
+        Check {
+            name: name.into(),
+            value,
+            expected: format!("< {bound:e}"),
+            passed: value < bound,
+            detail: String::new(),
+        }
+    }
+
+    /// Passes when `value >= bound`.
+    pub fn at_least(name: impl Into<String>, value: f64, bound: f64) -> Self {
+        Check {
+            name: name.into(),
+            value,
+            expected: format!(">= {bound}"),
+            passed: value >= bound,
+            detail: String::new(),
+        }
+    }
+
+    /// Passes when `|value − target| <= tol·|target|`.
+    pub fn relative(name: impl Into<String>, value: f64, target: f64, tol: f64) -> Self {
+        Check {
+            name: name.into(),
+            value,
+            expected: format!("= {target} ± {}%", tol * 100.0),
+            passed: (value - target).abs() <= tol * target.abs(),
+            detail: String::new(),
+        }
+    }
+
+    /// The same check with a detail line.
+    pub fn with_detail(mut self, detail: impl Into<String>) -> Self {
+        self.detail = detail.into();
+        self
+    }
+}
+
+/// A named group of checks.
+pub struct Group {
+    /// Group name (the prefix of its checks' names).
+    pub name: &'static str,
+    /// What it verifies, one line.
+    pub about: &'static str,
+    /// Runs the group.
+    pub run: fn() -> Vec<Check>,
+}
+
+/// Every group, in the order `softbead verify` runs them.
+pub fn groups() -> Vec<Group> {
+    vec![
+        Group { name: "quadrature", about: "tetrahedron and triangle rules exact to their degree", run: discretisation::quadrature },
+        Group { name: "p2-interpolation", about: "P2 interpolation reproduces quadratics on an irregular mesh", run: discretisation::p2_interpolation },
+        Group { name: "couette", about: "Couette flow reproduced to round-off", run: stokes::couette },
+        Group { name: "mms-viscosity-jump", about: "manufactured Stokes solution with a viscosity jump across a conforming sphere: L2 rates", run: stokes::manufactured_viscosity_jump },
+    ]
+}
+
+/// Observed convergence rate between two levels: `log(e1/e2)/log(h1/h2)`.
+pub fn observed_rate(h1: f64, e1: f64, h2: f64, e2: f64) -> f64 {
+    (e1 / e2).ln() / (h1 / h2).ln()
+}
