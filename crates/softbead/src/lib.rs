@@ -17,4 +17,5 @@ pub mod io;
 pub mod la;
 pub mod mesh;
 pub mod physics;
+pub mod sim;
 pub mod verification;

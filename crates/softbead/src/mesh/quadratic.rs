@@ -12,7 +12,7 @@ use super::{FaceTag, Point, TaggedFace, TetMesh, TET_EDGES};
 use std::collections::HashMap;
 
 /// A tetrahedral mesh with P2 geometry.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct QuadraticMesh {
     /// Topology and vertex positions.
     pub linear: TetMesh,

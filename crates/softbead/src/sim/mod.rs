@@ -1,0 +1,128 @@
+//! The time-dependent simulation: its parameters, its serialisable state, and one
+//! time step.
+//!
+//! Dimensionless units: lengths in the particle radius R, time in 1/γ̇, stresses
+//! in η_m γ̇. The walls at `y = ±H/2` (`H = 2/confinement`) move with `±H/2`, so the
+//! undisturbed shear rate is 1; the particle's modulus is `G_p = 1/Ca`.
+//!
+//! One step from `tⁿ` to `tⁿ⁺¹ = tⁿ + Δt` (first order, Lie splitting):
+//!
+//! 1. **Stokes** on the current mesh. In the particle the momentum balance uses
+//!    the predicted stress `τⁿ + η_e (2D(uⁿ⁺¹) − Gⁿ − Gⁿᵀ)` with `η_e = G_p Δt + η_a`:
+//!    the implicit part is the elastic response to the step's deformation (a
+//!    viscosity `G_p Δt`, so Δt is not bounded by Ca), the explicit part removes it
+//!    again at the lagged velocity gradient `Gⁿ` (DEVSS-G), so that the scheme is
+//!    consistent whenever the flow is steady. `η_a ≥ 0` is an optional extra
+//!    DEVSS viscosity.
+//! 2. **Gradient projection** `Gⁿ⁺¹ = Π_P1(∇uⁿ⁺¹)` in the particle.
+//! 3. **Mesh velocity** (see [`crate::ale::motion`]).
+//! 4. **Transport** of `B` along `uⁿ⁺¹ − u_m` (SUPG, implicit), then the local
+//!    **stretch** `B ← F B Fᵀ`, `F = cay(Δt Gⁿ⁺¹ᵀ)` ([`crate::physics::particle`]).
+//! 5. **Move** the mesh and translate the box; remesh when the quality drops.
+
+mod step;
+
+pub use step::{Simulation, SimulationError, StepReport};
+
+use crate::fem::stokes_solver::StokesSolverKind;
+use crate::mesh::mesher::MeshSizes;
+use crate::mesh::QuadraticMesh;
+use crate::physics::tensor::{Mat3, Sym3};
+
+/// The suspending liquid.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Liquid {
+    /// Newtonian with unit viscosity.
+    Newtonian,
+}
+
+/// Everything that defines a run (physics and numerics).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Parameters {
+    /// Confinement ratio `2R/H`, in (0, 1).
+    pub confinement: f64,
+    /// Periodic box length along the flow, `Lx/R`.
+    pub length_x: f64,
+    /// Periodic box length along the vorticity, `Lz/R`.
+    pub length_z: f64,
+    /// Elastic capillary number `Ca = η_m γ̇ / G_p`.
+    pub capillary: f64,
+    /// Initial centre height above the mid-plane, as a fraction of `H`.
+    pub initial_y: f64,
+    /// The liquid.
+    pub liquid: Liquid,
+    /// Time step, in strain units.
+    pub dt: f64,
+    /// Extra DEVSS-G viscosity `η_a` in the particle (units of `η_m`).
+    pub devss_viscosity: f64,
+    /// Target mesh sizes.
+    pub mesh: MeshSizes,
+    /// Radius ratio below which the mesh is rebuilt.
+    pub remesh_quality: f64,
+    /// Radius ratio below which a new mesh is refused.
+    pub min_quality: f64,
+    /// Linear solver of the Stokes systems.
+    pub stokes_solver: StokesSolverKind,
+    /// Relative residual of the Stokes solves.
+    pub rtol: f64,
+}
+
+impl Parameters {
+    /// Wall separation `H = 2/confinement`.
+    pub fn height(&self) -> f64 {
+        2.0 / self.confinement
+    }
+
+    /// Wall speed `u_w = H/2` (so the shear rate is 1).
+    pub fn wall_speed(&self) -> f64 {
+        0.5 * self.height()
+    }
+
+    /// Particle modulus `G_p = 1/Ca`.
+    pub fn modulus(&self) -> f64 {
+        1.0 / self.capillary
+    }
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Parameters {
+            confinement: 0.5,
+            length_x: 8.0,
+            length_z: 8.0,
+            capillary: 0.1,
+            initial_y: 0.0,
+            liquid: Liquid::Newtonian,
+            dt: 0.02,
+            devss_viscosity: 0.0,
+            mesh: MeshSizes {
+                at_particle: 0.2,
+                far: 0.8,
+                grading_distance: 2.0,
+            },
+            remesh_quality: 0.15,
+            min_quality: 0.05,
+            stokes_solver: StokesSolverKind::Auto,
+            rtol: 1e-9,
+        }
+    }
+}
+
+/// The evolving state: all a checkpoint needs to continue bit for bit.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct State {
+    /// The current mesh (topology, P2 geometry, box position).
+    pub mesh: QuadraticMesh,
+    /// Left Cauchy–Green tensor `B` at each particle P1 dof.
+    pub left_cauchy_green: Vec<Sym3>,
+    /// Lagged velocity-gradient projection `G` at each particle P1 dof.
+    pub velocity_gradient: Vec<Mat3>,
+    /// Steps taken.
+    pub step: u64,
+    /// Strain `γ̇t`.
+    pub strain: f64,
+    /// Remeshes so far.
+    pub num_remeshes: u64,
+    /// Particle volume at `t = 0`.
+    pub initial_volume: f64,
+}

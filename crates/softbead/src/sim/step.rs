@@ -1,0 +1,464 @@
+//! The simulation object: the state plus everything derived from its mesh
+//! (dofmaps, patterns, symbolic factorisations), and the time step.
+
+use super::{Parameters, State};
+use crate::ale::motion::{advance_mesh, MeshMotion};
+use crate::analysis::shape::{particle_surface, shape_metrics, ShapeMetrics};
+use crate::fem::element::P2_NODES;
+use crate::fem::functionals::volume;
+use crate::fem::projection::{p2_gradient, p2_value, Projector};
+use crate::fem::stokes::{
+    assemble_stokes, PressureLevel, StokesFields, StokesProblem, StokesQuadrature, StokesSpace,
+};
+use crate::fem::stokes_solver::{StokesSolveError, StokesSolveStats, StokesSolver};
+use crate::fem::subdomain::SubdomainSpace;
+use crate::fem::transport::Transport;
+use crate::la::direct::DirectError;
+use crate::la::CsrMatrix;
+use crate::mesh::gmsh::Gmsh;
+use crate::mesh::mesher::{MeshError, Mesher};
+use crate::mesh::periodic::{PeriodicError, PeriodicMap};
+use crate::mesh::surface::SurfaceMesh;
+use crate::mesh::{BoxDomain, Point, QuadraticMesh, Subdomain};
+use crate::physics::particle::{upper_convected_stretch, NeoHookean};
+use crate::physics::tensor::{sym_min_eigenvalue, Mat3, Sym3, SYM_IDENTITY};
+use std::time::Instant;
+
+/// Why a simulation could not start or continue.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulationError {
+    /// Meshing failed.
+    #[error("meshing failed: {0}")]
+    Mesh(#[from] MeshError),
+    /// The mesh's periodic faces do not match.
+    #[error(transparent)]
+    Periodic(#[from] PeriodicError),
+    /// A Stokes solve failed.
+    #[error("Stokes solve failed: {0}")]
+    Stokes(#[from] StokesSolveError),
+    /// An auxiliary linear solve (projection, transport, mesh motion) failed.
+    #[error("linear solve failed: {0}")]
+    Linear(#[from] DirectError),
+    /// A field became non-finite or lost positive definiteness.
+    #[error("{what} at step {step} (strain {strain:.4})")]
+    Breakdown {
+        /// What went wrong.
+        what: String,
+        /// The step.
+        step: u64,
+        /// The strain.
+        strain: f64,
+    },
+}
+
+/// Seconds spent per stage, accumulated over the run.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct StageTimes {
+    /// Stokes assembly.
+    pub assembly: f64,
+    /// Stokes factorisation / preconditioner set-up and solve.
+    pub stokes_solve: f64,
+    /// Velocity-gradient projection.
+    pub projection: f64,
+    /// Transport and stretch of `B`.
+    pub transport: f64,
+    /// Mesh motion.
+    pub mesh_motion: f64,
+    /// Remeshing and field transfer.
+    pub remesh: f64,
+    /// Shape metrics and checks.
+    pub diagnostics: f64,
+}
+
+/// What one step produced.
+#[derive(Clone, Debug)]
+pub struct StepReport {
+    /// Shape of the particle after the step.
+    pub shape: ShapeMetrics,
+    /// Stokes solver statistics.
+    pub stokes: StokesSolveStats,
+    /// Smallest eigenvalue of `B` over the particle.
+    pub min_eig_b: f64,
+    /// Whether the mesh was rebuilt after this step.
+    pub remeshed: bool,
+}
+
+/// Fixed data of one mesh, rebuilt after remeshing.
+struct MeshData {
+    stokes: StokesSpace,
+    particle: SubdomainSpace,
+    matrix: CsrMatrix,
+    solver: StokesSolver,
+    projector: Projector,
+    transport: Transport,
+    motion: MeshMotion,
+    viscosity: Vec<f64>,
+}
+
+/// A running simulation.
+pub struct Simulation {
+    /// Its parameters.
+    pub params: Parameters,
+    /// Its state.
+    pub state: State,
+    /// Accumulated stage times.
+    pub times: StageTimes,
+    /// The last velocity and pressure (for output).
+    pub fields: Option<StokesFields>,
+    data: MeshData,
+    quadrature: StokesQuadrature,
+}
+
+impl Simulation {
+    /// Meshes the initial sphere and sets `B = I`.
+    pub fn new(params: Parameters) -> Result<Self, SimulationError> {
+        let height = params.height();
+        let domain = BoxDomain::new(params.length_x, height, params.length_z);
+        let centre = [0.0, params.initial_y * height, 0.0];
+        let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
+        let lin = Gmsh::default().mesh(&domain, &surface, &params.mesh)?;
+        crate::mesh::quality::check_quality(&lin, params.min_quality)?;
+        let mesh = QuadraticMesh::curved(lin, move |p: Point| {
+            let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            [
+                centre[0] + d[0] / n,
+                centre[1] + d[1] / n,
+                centre[2] + d[2] / n,
+            ]
+        });
+        Self::with_mesh(params, mesh)
+    }
+
+    /// Starts from a given mesh with `B = I` everywhere in the particle.
+    pub fn with_mesh(params: Parameters, mesh: QuadraticMesh) -> Result<Self, SimulationError> {
+        let initial_volume = volume(&mesh, |c| {
+            mesh.linear.cell_subdomain[c] == Subdomain::Particle
+        });
+        let state = State {
+            mesh,
+            left_cauchy_green: Vec::new(),
+            velocity_gradient: Vec::new(),
+            step: 0,
+            strain: 0.0,
+            num_remeshes: 0,
+            initial_volume,
+        };
+        let mut sim = Self::from_state(params, state)?;
+        let n = sim.data.particle.num_dofs();
+        sim.state.left_cauchy_green = vec![SYM_IDENTITY; n];
+        sim.state.velocity_gradient = vec![[[0.0; 3]; 3]; n];
+        Ok(sim)
+    }
+
+    /// Rebuilds the derived data of a saved state.
+    pub fn from_state(params: Parameters, state: State) -> Result<Self, SimulationError> {
+        let data = MeshData::new(&params, &state.mesh)?;
+        Ok(Simulation {
+            params,
+            state,
+            times: StageTimes::default(),
+            fields: None,
+            data,
+            quadrature: StokesQuadrature::default(),
+        })
+    }
+
+    /// Number of Stokes unknowns.
+    pub fn num_unknowns(&self) -> usize {
+        self.data.stokes.num_unknowns()
+    }
+
+    /// Number of Stokes dofs (including prescribed wall velocities).
+    pub fn num_dofs(&self) -> usize {
+        self.data.stokes.num_dofs()
+    }
+
+    /// The Stokes space of the current mesh.
+    pub fn stokes_space(&self) -> &StokesSpace {
+        &self.data.stokes
+    }
+
+    /// The particle P1 space of the current mesh.
+    pub fn particle_space(&self) -> &SubdomainSpace {
+        &self.data.particle
+    }
+
+    /// Shape metrics of the current particle surface.
+    pub fn shape(&self) -> ShapeMetrics {
+        shape_metrics(&particle_surface(&self.state.mesh))
+    }
+
+    /// The particle's extra stress `G_p (B − I)` at each particle dof.
+    pub fn particle_stress(&self) -> Vec<Sym3> {
+        let law = NeoHookean {
+            modulus: self.params.modulus(),
+        };
+        self.state
+            .left_cauchy_green
+            .iter()
+            .map(|b| law.stress(b))
+            .collect()
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) -> Result<StepReport, SimulationError> {
+        let p = &self.params;
+        let dt = p.dt;
+        let law = NeoHookean {
+            modulus: p.modulus(),
+        };
+        let eta_e = p.modulus() * dt + p.devss_viscosity;
+        let mesh = &self.state.mesh;
+        let data = &mut self.data;
+
+        // 1. Stokes with the predicted particle stress.
+        let t = Instant::now();
+        let wall = p.wall_speed();
+        let height = p.height();
+        let boundary = move |x: Point| [wall * 2.0 * x[1] / height, 0.0, 0.0];
+        let b = &self.state.left_cauchy_green;
+        let g = &self.state.velocity_gradient;
+        let particle = &data.particle;
+        let cell_local: Vec<u32> = local_index(mesh.num_cells(), &particle.cells);
+        let explicit = |c: usize| -> Option<[Sym3; 4]> {
+            let k = cell_local[c];
+            if k == u32::MAX {
+                return None;
+            }
+            let d = particle.dofmap.cell(k as usize);
+            Some(std::array::from_fn(|i| {
+                let dof = d[i] as usize;
+                let tau = law.stress(&b[dof]);
+                let gm = &g[dof];
+                let sym2 = [
+                    2.0 * gm[0][0],
+                    2.0 * gm[1][1],
+                    2.0 * gm[2][2],
+                    gm[0][1] + gm[1][0],
+                    gm[0][2] + gm[2][0],
+                    gm[1][2] + gm[2][1],
+                ];
+                std::array::from_fn(|m| tau[m] - eta_e * sym2[m])
+            }))
+        };
+        for (c, s) in mesh.linear.cell_subdomain.iter().enumerate() {
+            data.viscosity[c] = if *s == Subdomain::Particle {
+                eta_e
+            } else {
+                1.0
+            };
+        }
+        let problem = StokesProblem {
+            viscosity: &data.viscosity,
+            boundary: &boundary,
+            body_force: None,
+            stress: Some(&explicit),
+        };
+        let mut rhs = vec![0.0; data.stokes.num_unknowns()];
+        assemble_stokes(
+            &data.stokes,
+            mesh,
+            &problem,
+            &self.quadrature,
+            Some(&mut data.matrix),
+            &mut rhs,
+        );
+        self.times.assembly += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let mut x = vec![0.0; rhs.len()];
+        let stokes = data
+            .solver
+            .solve(&data.stokes, &data.matrix, &rhs, &mut x)?;
+        let fields = data.stokes.unpack(&x, boundary);
+        self.times.stokes_solve += t.elapsed().as_secs_f64();
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(self.breakdown("non-finite velocity or pressure"));
+        }
+
+        // 2. G = Π(∇u) in the particle.
+        let t = Instant::now();
+        let vdofs = &data.stokes.velocity;
+        let u = &fields.velocity;
+        data.projector.update_geometry(particle, mesh)?;
+        let grad: Vec<[f64; 9]> = data.projector.project(particle, mesh, |q| {
+            let gu = p2_gradient(u, vdofs.cell(q.cell), q.p2_grad);
+            std::array::from_fn(|k| gu[k / 3][k % 3])
+        })?;
+        let new_g: Vec<Mat3> = grad
+            .iter()
+            .map(|v| std::array::from_fn(|i| std::array::from_fn(|j| v[3 * i + j])))
+            .collect();
+        self.times.projection += t.elapsed().as_secs_f64();
+
+        // 3. Mesh velocity.
+        let t = Instant::now();
+        let particle_volume = volume(mesh, |c| cell_local[c] != u32::MAX);
+        let mean_u = mean_particle_velocity(mesh, &data.stokes, u, &cell_local, particle_volume);
+        let node_dof = &data.stokes.node_dof;
+        let mesh_velocity =
+            data.motion
+                .velocity(mesh, |n| u[node_dof[n as usize] as usize], mean_u)?;
+        self.times.mesh_motion += t.elapsed().as_secs_f64();
+
+        // 4. Transport along u − u_m, then stretch.
+        let t = Instant::now();
+        let um = &mesh_velocity.nodes;
+        let relative = |c: usize, phi: &[f64; P2_NODES]| -> [f64; 3] {
+            let uu = p2_value(u, vdofs.cell(c), phi);
+            let mut w = uu;
+            for (k, &node) in mesh.cell_nodes[c].iter().enumerate() {
+                for a in 0..3 {
+                    w[a] -= phi[k] * um[node as usize][a];
+                }
+            }
+            w
+        };
+        let transported = data.transport.step(particle, mesh, dt, b, relative)?;
+        let new_b: Vec<Sym3> = transported
+            .iter()
+            .zip(&new_g)
+            .map(|(bb, gg)| upper_convected_stretch(bb, gg, dt))
+            .collect();
+        self.times.transport += t.elapsed().as_secs_f64();
+
+        // 5. Move.
+        let t = Instant::now();
+        advance_mesh(&mut self.state.mesh, &mesh_velocity, dt);
+        self.times.mesh_motion += t.elapsed().as_secs_f64();
+        self.state.left_cauchy_green = new_b;
+        self.state.velocity_gradient = new_g;
+        self.state.step += 1;
+        self.state.strain += dt;
+        self.fields = Some(fields);
+
+        let t = Instant::now();
+        let min_eig_b = self
+            .state
+            .left_cauchy_green
+            .iter()
+            .map(sym_min_eigenvalue)
+            .fold(f64::INFINITY, f64::min);
+        if !(min_eig_b > 0.0) {
+            return Err(self.breakdown(&format!(
+                "B lost positive definiteness (smallest eigenvalue {min_eig_b:.3e})"
+            )));
+        }
+        let shape = self.shape();
+        self.times.diagnostics += t.elapsed().as_secs_f64();
+        Ok(StepReport {
+            shape,
+            stokes,
+            min_eig_b,
+            remeshed: false,
+        })
+    }
+
+    fn breakdown(&self, what: &str) -> SimulationError {
+        SimulationError::Breakdown {
+            what: what.to_string(),
+            step: self.state.step,
+            strain: self.state.strain,
+        }
+    }
+}
+
+impl MeshData {
+    fn new(params: &Parameters, mesh: &QuadraticMesh) -> Result<Self, SimulationError> {
+        let periodic = PeriodicMap::new(&mesh.linear)?;
+        let half = 0.5 * params.height();
+        let tol = mesh.linear.domain.tolerance();
+        let is_wall = move |x: Point| (x[1].abs() - half).abs() < tol;
+        let stokes = StokesSpace::new(mesh, &periodic, is_wall, PressureLevel::Pin);
+        let particle = SubdomainSpace::new(mesh, &periodic, Subdomain::Particle);
+        let matrix = CsrMatrix::zeros(stokes.pattern.clone());
+        let solver = StokesSolver::new(&stokes, params.stokes_solver, params.rtol);
+        let projector = Projector::new(&particle)?;
+        let transport = Transport::new(&particle)?;
+        let motion = MeshMotion::new(mesh, &periodic)?;
+        let viscosity = vec![1.0; mesh.num_cells()];
+        Ok(MeshData {
+            stokes,
+            particle,
+            matrix,
+            solver,
+            projector,
+            transport,
+            motion,
+            viscosity,
+        })
+    }
+}
+
+/// For each mesh cell, its index in `cells`, or `u32::MAX`.
+fn local_index(num_cells: usize, cells: &[u32]) -> Vec<u32> {
+    let mut out = vec![u32::MAX; num_cells];
+    for (k, &c) in cells.iter().enumerate() {
+        out[c as usize] = k as u32;
+    }
+    out
+}
+
+/// `(1/V) ∫_particle u dV`, the velocity of the particle's centroid.
+fn mean_particle_velocity(
+    mesh: &QuadraticMesh,
+    stokes: &StokesSpace,
+    u: &[[f64; 3]],
+    cell_local: &[u32],
+    particle_volume: f64,
+) -> Point {
+    use crate::fem::element::{MapAtPoint, Tabulation};
+    use crate::fem::quadrature::Quadrature;
+    let tab = Tabulation::new(Quadrature::tetrahedron(3));
+    let mut sum = [0.0; 3];
+    for (c, &k) in cell_local.iter().enumerate() {
+        if k == u32::MAX {
+            continue;
+        }
+        let x = mesh.cell_geometry(c);
+        for q in 0..tab.len() {
+            let w = tab.rule.weights[q] * MapAtPoint::new(&x, &tab.p2_grad[q]).det_j;
+            let v = p2_value(u, stokes.velocity.cell(c), &tab.p2[q]);
+            for a in 0..3 {
+                sum[a] += w * v[a];
+            }
+        }
+    }
+    sum.map(|s| s / particle_volume)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::structured::box_mesh;
+
+    /// A box filled with particle material, sheared by the walls: homogeneous
+    /// start-up of shear, `τ_xy = G_p γ`, `N1 = G_p γ²`, `N2 = 0`.
+    #[test]
+    fn homogeneous_startup_of_shear_of_the_particle_material() {
+        let params = Parameters {
+            capillary: 0.5,
+            dt: 0.05,
+            confinement: 0.5,
+            ..Parameters::default()
+        };
+        let domain = BoxDomain::new(4.0, params.height(), 4.0);
+        let mesh = QuadraticMesh::straight(box_mesh(domain, [3, 3, 3], |_| true));
+        let mut sim = Simulation::with_mesh(params.clone(), mesh).unwrap();
+        for _ in 0..20 {
+            sim.step().unwrap();
+        }
+        let gamma = sim.state.strain;
+        let gp = params.modulus();
+        for tau in sim.particle_stress() {
+            assert!(
+                (tau[3] - gp * gamma).abs() < 1e-8,
+                "tau_xy {} vs {}",
+                tau[3],
+                gp * gamma
+            );
+            assert!(((tau[0] - tau[1]) - gp * gamma * gamma).abs() < 1e-8);
+            assert!((tau[1] - tau[2]).abs() < 1e-8);
+        }
+    }
+}
