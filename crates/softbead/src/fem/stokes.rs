@@ -138,6 +138,22 @@ impl StokesSpace {
         s
     }
 
+    /// Groups of unknowns with a common sparsity (the three components of a
+    /// velocity node; each pressure dof alone), for graph orderings.
+    pub fn unknown_groups(&self) -> (Vec<u32>, usize) {
+        let nf = self.num_free_nodes;
+        let groups = (0..self.num_unknowns())
+            .map(|i| {
+                if i < 3 * nf {
+                    (i / 3) as u32
+                } else {
+                    (nf + i - 3 * nf) as u32
+                }
+            })
+            .collect();
+        (groups, nf + self.pressure.num_dofs())
+    }
+
     /// The system index of the pinned pressure dof, if any.
     pub fn pinned_unknown(&self) -> Option<usize> {
         match self.pressure_level {

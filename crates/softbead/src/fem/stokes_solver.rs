@@ -65,11 +65,21 @@ pub struct StokesSolveStats {
 }
 
 /// A Stokes solver bound to one [`StokesSpace`] (one sparsity pattern).
+///
+/// The direct path keeps its factorisation between solves: a new matrix of the
+/// same pattern (the next time step on a slightly moved mesh) is first solved by
+/// iterative refinement preconditioned with the old factors, and refactorised
+/// only when that does not converge within [`StokesSolver::max_reuse_iterations`].
 pub struct StokesSolver {
     kind: StokesSolverKind,
     direct: Option<SymmetricDirectSolver>,
+    factorised: bool,
     /// Relative residual requested.
     pub tolerance: f64,
+    /// Refinement steps allowed with an old factorisation before refactorising.
+    pub max_reuse_iterations: usize,
+    /// Numeric factorisations so far.
+    pub num_factorisations: usize,
 }
 
 impl StokesSolver {
@@ -85,7 +95,10 @@ impl StokesSolver {
         StokesSolver {
             kind,
             direct: None,
+            factorised: false,
             tolerance,
+            max_reuse_iterations: 12,
+            num_factorisations: 0,
         }
     }
 
@@ -103,29 +116,42 @@ impl StokesSolver {
         x: &mut [f64],
     ) -> Result<StokesSolveStats, StokesSolveError> {
         let mut stats = StokesSolveStats::default();
-        match self.kind {
-            StokesSolverKind::Direct | StokesSolverKind::Auto | StokesSolverKind::Iterative => {
-                let t = Instant::now();
-                let reuse = self.direct.as_ref().is_some_and(|_| true);
-                if !reuse {
-                    self.direct = Some(SymmetricDirectSolver::analyse(
-                        Arc::clone(&space.pattern),
-                        space.pivot_signs(),
-                    )?);
-                }
-                stats.analysis_s = t.elapsed().as_secs_f64();
-                let solver = self.direct.as_mut().unwrap();
-                solver.tolerance = self.tolerance;
-                let t = Instant::now();
-                solver.factorize(a)?;
-                stats.setup_s = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                let d = solver.solve_into(a, b, x)?;
-                stats.solve_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if self.direct.is_none() {
+            let (groups, num_groups) = space.unknown_groups();
+            let perm = crate::la::ordering::nested_dissection(&space.pattern, &groups, num_groups);
+            self.direct = Some(SymmetricDirectSolver::analyse_with_ordering(
+                Arc::clone(&space.pattern),
+                space.pivot_signs(),
+                perm,
+            )?);
+        }
+        stats.analysis_s = t.elapsed().as_secs_f64();
+        let solver = self.direct.as_mut().expect("analysed above");
+        if self.factorised {
+            let t = Instant::now();
+            solver.tolerance = self.tolerance;
+            solver.max_refinements = self.max_reuse_iterations;
+            let reused = solver.solve_into(a, b, x);
+            stats.solve_s = t.elapsed().as_secs_f64();
+            if let Ok(d) = reused {
                 stats.iterations = d.refinements;
                 stats.relative_residual = d.relative_residual;
+                return Ok(stats);
             }
         }
+        let t = Instant::now();
+        solver.factorize(a)?;
+        self.factorised = true;
+        self.num_factorisations += 1;
+        stats.setup_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        solver.tolerance = self.tolerance;
+        solver.max_refinements = 10;
+        let d = solver.solve_into(a, b, x)?;
+        stats.solve_s += t.elapsed().as_secs_f64();
+        stats.iterations = d.refinements;
+        stats.relative_residual = d.relative_residual;
         Ok(stats)
     }
 }

@@ -71,6 +71,17 @@ impl SymmetricDirectSolver {
     /// Symbolic analysis of a structurally symmetric pattern; `signs[i]` is the
     /// expected sign (+1 or −1) of pivot `i`.
     pub fn analyse(pattern: Arc<SparsityPattern>, signs: Vec<i8>) -> Result<Self, DirectError> {
+        Self::analyse_with_ordering(pattern, signs, None)
+    }
+
+    /// As [`SymmetricDirectSolver::analyse`], with a given fill-reducing ordering
+    /// `perm[new] = old` (e.g. from [`super::ordering::nested_dissection`]); AMD
+    /// when `None`.
+    pub fn analyse_with_ordering(
+        pattern: Arc<SparsityPattern>,
+        signs: Vec<i8>,
+        perm: Option<Vec<u32>>,
+    ) -> Result<Self, DirectError> {
         let n = pattern.nrows();
         assert_eq!(n, pattern.ncols());
         assert_eq!(signs.len(), n);
@@ -86,10 +97,23 @@ impl SymmetricDirectSolver {
             })?);
         }
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
+        let inverse = perm.as_ref().map(|p| {
+            let mut inv = vec![0u32; p.len()];
+            for (new, &old) in p.iter().enumerate() {
+                inv[old as usize] = new as u32;
+            }
+            inv
+        });
+        let ordering = match (&perm, &inverse) {
+            (Some(p), Some(inv)) => {
+                SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(p, inv, n))
+            }
+            _ => SymmetricOrdering::Amd,
+        };
         let symbolic = factorize_symbolic_cholesky(
             sym,
             Side::Upper,
-            SymmetricOrdering::Amd,
+            ordering,
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;

@@ -6,6 +6,7 @@ pub mod amg;
 pub mod csr;
 pub mod direct;
 pub mod krylov;
+pub mod ordering;
 
 pub use csr::{CsrMatrix, SparsityPattern};
 
