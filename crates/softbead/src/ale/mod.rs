@@ -1,3 +1,5 @@
 //! Arbitrary Lagrangian–Eulerian machinery: mesh motion, remeshing, field transfer.
 
 pub mod motion;
+pub mod remesh;
+pub mod transfer;

@@ -1,0 +1,846 @@
+//! Transfer of fields from an old mesh to a new one (after a remesh), by
+//! interpolation at the new nodes.
+//!
+//! A new node at `y` is located in a cell `K` of the old mesh (for a P1 field of
+//! one subdomain, only that subdomain's cells are searched: the fields jump across
+//! the particle surface), i.e. its reference point `ξ` with `x_K(ξ) = y` is found,
+//! and the new value is the old field there:
+//!
+//! ```text
+//!   P2 (velocity):  u_new(y) = Σ_{i<10} u_i φ_i(ξ),        φ_i the P2 basis, x_K isoparametric;
+//!   P1, affine:     u_new(y) = Σ_{i<4}  u_i λ_i^K(y),      λ^K the barycentric coordinates of
+//!                                                          the straight tetrahedron of K's vertices;
+//!   P1, isoparametric: u_new(y) = Σ_{i<4} u_i λ_i(ξ),      λ(ξ) = (1 − ξ1 − ξ2 − ξ3, ξ1, ξ2, ξ3).
+//! ```
+//!
+//! Both P1 variants agree at the vertices and differ by `O(δ |∇u|)` inside a curved
+//! cell, `δ` the displacement of its edge nodes from the edge midpoints (`O(h²)`),
+//! the same order as the interpolation error. The default
+//! ([`P1Evaluation::Affine`]) is exact for linear fields (`λ^K` reproduces linear
+//! functions, also slightly outside K); the isoparametric variant evaluates the old
+//! discrete field exactly as the solver defines it (`P1` in reference coordinates on
+//! curved cells), but is not exact for linear fields in curved cells. P2 on the
+//! isoparametric map reproduces linear fields in every cell, and quadratics in
+//! affine ones.
+//!
+//! Location: the cells' bounding boxes are sorted into a uniform grid of bins (about
+//! one bin per cell), built once per old mesh. A curved cell's image lies in the
+//! convex hull of its Bézier control points (the vertices and `2 m_e − (x_a + x_b)/2`
+//! for the edge node `m_e` of edge `(a, b)`), whose box is used. Within a bin's
+//! candidates the reference point is the affine inverse for straight cells and, for
+//! curved ones, Newton's method on `x_K(ξ) = y` started from the affine inverse. A
+//! point that coincides bit for bit with a node of a candidate cell takes that
+//! node's value unchanged, so transfer onto an unchanged mesh is the identity and
+//! the particle surface's values (its vertices and edge nodes are kept by
+//! [`super::remesh::remesh`]) carry over exactly. A point that lies in no cell (off
+//! by round-off, or between two slightly different discrete surfaces) is given the
+//! closest point of the nearest candidate (the reference point projected onto the
+//! reference tetrahedron) if its distance is within the tolerance; the largest such
+//! miss is reported. Points outside the old box in `x` or `z` are first wrapped
+//! periodically into it.
+
+use crate::fem::element::{
+    barycentric, invert3, map_point, p2_ref_gradients, p2_reference_nodes, p2_values, MapAtPoint,
+    P2_NODES,
+};
+use crate::fem::subdomain::SubdomainSpace;
+use crate::mesh::{sub, BoxDomain, Point, QuadraticMesh, Subdomain, TET_EDGES};
+use rayon::prelude::*;
+
+/// How a P1 field is evaluated inside an old cell.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum P1Evaluation {
+    /// Barycentric coordinates of the straight tetrahedron of the cell's four
+    /// vertices: exact for linear fields (the default).
+    #[default]
+    Affine,
+    /// The P1 basis at the inverse isoparametric image `ξ`: the old discrete field
+    /// exactly as assembled on curved cells.
+    Isoparametric,
+}
+
+/// Options of a transfer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TransferOptions {
+    /// Largest distance a new node may lie outside the searched old cells, relative
+    /// to the longest side of the old box. Default 1e-8 (round-off); two meshes of
+    /// slightly different particle surfaces need about the distance between them.
+    pub relative_tolerance: f64,
+    /// Evaluation of P1 fields. Default [`P1Evaluation::Affine`].
+    pub p1_evaluation: P1Evaluation,
+}
+
+impl Default for TransferOptions {
+    fn default() -> Self {
+        TransferOptions {
+            relative_tolerance: 1e-8,
+            p1_evaluation: P1Evaluation::Affine,
+        }
+    }
+}
+
+/// Why a transfer failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransferError {
+    /// A new node lies outside every searched old cell by more than the tolerance.
+    #[error("new node {index} at {point:?} is not in any old {subdomain} cell: the closest is {closest:.3e} away (tolerance {tolerance:.3e})", subdomain = subdomain_name(*.subdomain))]
+    PointNotFound {
+        /// The new dof (P1) or geometry node (P2).
+        index: usize,
+        /// Its position (wrapped into the old box).
+        point: Point,
+        /// Distance to the closest candidate cell found (∞ if none is near).
+        closest: f64,
+        /// The tolerance.
+        tolerance: f64,
+        /// The subdomain searched (`None`: all cells).
+        subdomain: Option<Subdomain>,
+    },
+    /// An array has the wrong length.
+    #[error("{what} has {found} entries, expected {expected}")]
+    LengthMismatch {
+        /// Which array.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+    /// The old and new spaces belong to different subdomains.
+    #[error("cannot transfer a field of the {old:?} subdomain to the {new:?} subdomain")]
+    SubdomainMismatch {
+        /// Subdomain of the old space.
+        old: Subdomain,
+        /// Subdomain of the new space.
+        new: Subdomain,
+    },
+}
+
+fn subdomain_name(s: Option<Subdomain>) -> &'static str {
+    match s {
+        Some(Subdomain::Matrix) => "matrix",
+        Some(Subdomain::Particle) => "particle",
+        None => "mesh",
+    }
+}
+
+/// Where a point was found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Location {
+    /// The mesh cell.
+    pub cell: u32,
+    /// Reference coordinates in the cell (projected onto the reference tetrahedron
+    /// when the point is outside by `miss`).
+    pub xi: [f64; 3],
+    /// The local geometry node (0..10) the point coincides with bit for bit, if any.
+    pub node: Option<u8>,
+    /// Distance from the point to the cell (0 when inside).
+    pub miss: f64,
+    /// The point, wrapped periodically into the box.
+    pub point: Point,
+}
+
+/// Why a point could not be located.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("point {point:?} is in no searched cell: the closest is {closest:.3e} away")]
+pub struct LocateError {
+    /// The point (wrapped into the box).
+    pub point: Point,
+    /// Distance to the closest candidate cell (∞ if none is near).
+    pub closest: f64,
+}
+
+/// Reference-coordinate slack within which a point counts as inside a cell.
+const INSIDE_SLACK: f64 = 1e-12;
+/// Candidates whose affine barycentric coordinates of the point fall below this
+/// are not considered (too far outside to be the closest cell).
+const FAR_OUTSIDE: f64 = -0.5;
+/// Newton iterations of the inverse isoparametric map.
+const MAX_NEWTON: usize = 30;
+/// Largest number of bins along one axis.
+const MAX_BINS_PER_AXIS: usize = 512;
+
+/// Per searched cell: padded bounding box and the straight tetrahedron's inverse map.
+#[derive(Clone, Copy, Debug)]
+struct CellData {
+    lo: Point,
+    hi: Point,
+    /// Vertex 0 and `[x1−x0, x2−x0, x3−x0]⁻¹` (`None` if the straight cell is degenerate).
+    affine: Option<(Point, [[f64; 3]; 3])>,
+    curved: bool,
+}
+
+impl CellData {
+    #[inline]
+    fn contains(&self, p: Point) -> bool {
+        (0..3).all(|a| p[a] >= self.lo[a] && p[a] <= self.hi[a])
+    }
+}
+
+/// A uniform grid of bins over the cells' bounding boxes (CSR lists of cells).
+#[derive(Clone, Debug)]
+struct BinGrid {
+    lo: Point,
+    inv_width: [f64; 3],
+    dims: [usize; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl BinGrid {
+    fn new(boxes: &[(Point, Point)]) -> Self {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let finite = |b: &(Point, Point)| b.0.iter().chain(&b.1).all(|x| x.is_finite());
+        let mut num_finite = 0usize;
+        for b in boxes.iter().filter(|b| finite(b)) {
+            num_finite += 1;
+            for a in 0..3 {
+                lo[a] = lo[a].min(b.0[a]);
+                hi[a] = hi[a].max(b.1[a]);
+            }
+        }
+        if num_finite == 0 {
+            return BinGrid {
+                lo: [0.0; 3],
+                inv_width: [0.0; 3],
+                dims: [1, 1, 1],
+                start: vec![0, 0],
+                items: Vec::new(),
+            };
+        }
+        let extent = [0, 1, 2].map(|a| hi[a] - lo[a]);
+        let max_extent = extent.iter().copied().fold(0.0, f64::max);
+        let mut width = (extent.iter().map(|e| e.max(1e-3 * max_extent)).product::<f64>()
+            / num_finite as f64)
+            .cbrt();
+        if !(width.is_finite() && width > 0.0) {
+            width = max_extent.max(1.0);
+        }
+        let dims = extent.map(|e| ((e / width).ceil() as usize).clamp(1, MAX_BINS_PER_AXIS));
+        let inv_width = [0, 1, 2].map(|a| {
+            if extent[a] > 0.0 {
+                dims[a] as f64 / extent[a]
+            } else {
+                0.0
+            }
+        });
+        let mut grid = BinGrid {
+            lo,
+            inv_width,
+            dims,
+            start: Vec::new(),
+            items: Vec::new(),
+        };
+        let num_bins = dims[0] * dims[1] * dims[2];
+        let mut count = vec![0u32; num_bins + 1];
+        let ranges: Vec<Option<[[usize; 2]; 3]>> = boxes
+            .iter()
+            .map(|b| finite(b).then(|| grid.range(b.0, b.1)))
+            .collect();
+        for r in ranges.iter().flatten() {
+            grid.for_bins(r, |bin| count[bin + 1] += 1);
+        }
+        for b in 0..num_bins {
+            count[b + 1] += count[b];
+        }
+        let mut next = count.clone();
+        let mut items = vec![0u32; count[num_bins] as usize];
+        for (k, r) in ranges.iter().enumerate() {
+            if let Some(r) = r {
+                grid.for_bins(r, |bin| {
+                    items[next[bin] as usize] = k as u32;
+                    next[bin] += 1;
+                });
+            }
+        }
+        grid.start = count;
+        grid.items = items;
+        grid
+    }
+
+    /// Bin coordinate of `x` along `a`, clamped into the grid.
+    #[inline]
+    fn clamped(&self, a: usize, x: f64) -> usize {
+        let t = ((x - self.lo[a]) * self.inv_width[a]).floor();
+        if t >= 0.0 {
+            (t as usize).min(self.dims[a] - 1)
+        } else {
+            0
+        }
+    }
+
+    fn range(&self, lo: Point, hi: Point) -> [[usize; 2]; 3] {
+        [0, 1, 2].map(|a| [self.clamped(a, lo[a]), self.clamped(a, hi[a])])
+    }
+
+    fn for_bins(&self, r: &[[usize; 2]; 3], mut f: impl FnMut(usize)) {
+        for i in r[0][0]..=r[0][1] {
+            for j in r[1][0]..=r[1][1] {
+                for k in r[2][0]..=r[2][1] {
+                    f((i * self.dims[1] + j) * self.dims[2] + k);
+                }
+            }
+        }
+    }
+
+    /// The cells whose boxes may contain `p` (empty outside the grid).
+    #[inline]
+    fn candidates(&self, p: Point) -> &[u32] {
+        let mut idx = [0usize; 3];
+        for a in 0..3 {
+            let t = ((p[a] - self.lo[a]) * self.inv_width[a]).floor();
+            // `!(t >= 0)` also rejects NaN.
+            if !(t >= 0.0 && t <= self.dims[a] as f64) {
+                return &[];
+            }
+            idx[a] = (t as usize).min(self.dims[a] - 1);
+        }
+        let bin = (idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2];
+        &self.items[self.start[bin] as usize..self.start[bin + 1] as usize]
+    }
+}
+
+/// Point location in a set of cells of a [`QuadraticMesh`] (one subdomain, or all).
+pub struct CellLocator<'m> {
+    mesh: &'m QuadraticMesh,
+    cells: Vec<u32>,
+    data: Vec<CellData>,
+    grid: BinGrid,
+    tolerance: f64,
+    domain: BoxDomain,
+}
+
+impl<'m> CellLocator<'m> {
+    /// A locator over the cells of `subdomain` (all cells for `None`), accepting
+    /// points up to `tolerance` (a length) outside them.
+    pub fn new(mesh: &'m QuadraticMesh, subdomain: Option<Subdomain>, tolerance: f64) -> Self {
+        let cells: Vec<u32> = (0..mesh.num_cells() as u32)
+            .filter(|&c| subdomain.is_none_or(|s| mesh.linear.cell_subdomain[c as usize] == s))
+            .collect();
+        Self::over_cells(mesh, cells, tolerance)
+    }
+
+    /// A locator over the given mesh cells.
+    pub fn over_cells(mesh: &'m QuadraticMesh, cells: Vec<u32>, tolerance: f64) -> Self {
+        let tolerance = if tolerance.is_finite() {
+            tolerance.max(0.0)
+        } else {
+            0.0
+        };
+        let data: Vec<CellData> = cells
+            .par_iter()
+            .map(|&c| cell_data(mesh, c as usize, tolerance))
+            .collect();
+        let boxes: Vec<(Point, Point)> = data.iter().map(|d| (d.lo, d.hi)).collect();
+        let grid = BinGrid::new(&boxes);
+        CellLocator {
+            mesh,
+            cells,
+            data,
+            grid,
+            tolerance,
+            domain: mesh.linear.domain,
+        }
+    }
+
+    /// The acceptance tolerance (a length).
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// The searched mesh cells.
+    pub fn cells(&self) -> &[u32] {
+        &self.cells
+    }
+
+    /// `p` moved by whole periods in x and z into the box (unchanged if it is
+    /// within the tolerance of the box already).
+    pub fn wrap(&self, mut p: Point) -> Point {
+        let d = &self.domain;
+        for (a, centre, length) in [(0, d.centre_xz[0], d.length_x), (2, d.centre_xz[1], d.length_z)]
+        {
+            let offset = p[a] - centre;
+            if length > 0.0 && offset.abs() > 0.5 * length + self.tolerance {
+                p[a] -= length * (offset / length).round();
+            }
+        }
+        p
+    }
+
+    /// Finds the cell containing `p` (after periodic wrapping) and its reference
+    /// point, or the closest cell within the tolerance.
+    pub fn locate(&self, p: Point) -> Result<Location, LocateError> {
+        let p = self.wrap(p);
+        let candidates = self.grid.candidates(p);
+        // A node of some candidate coinciding with `p` wins: exact copies.
+        for &k in candidates {
+            let k = k as usize;
+            if !self.data[k].contains(p) {
+                continue;
+            }
+            let c = self.cells[k];
+            for (i, &n) in self.mesh.cell_nodes[c as usize].iter().enumerate() {
+                if self.mesh.node(n) == p {
+                    return Ok(Location {
+                        cell: c,
+                        xi: p2_reference_nodes()[i],
+                        node: Some(i as u8),
+                        miss: 0.0,
+                        point: p,
+                    });
+                }
+            }
+        }
+        let mut best: Option<(u32, [f64; 3], f64)> = None;
+        for &k in candidates {
+            let k = k as usize;
+            let data = &self.data[k];
+            if !data.contains(p) {
+                continue;
+            }
+            let c = self.cells[k];
+            let Some(xi) = self.reference_point(c as usize, data, p) else {
+                continue;
+            };
+            let lowest = barycentric(xi).into_iter().fold(f64::INFINITY, f64::min);
+            if lowest >= -INSIDE_SLACK {
+                return Ok(Location {
+                    cell: c,
+                    xi,
+                    node: None,
+                    miss: 0.0,
+                    point: p,
+                });
+            }
+            let projected = project_to_reference(xi);
+            let x = map_point(
+                &self.mesh.cell_geometry(c as usize),
+                &p2_values(projected),
+            );
+            let d = crate::mesh::norm(sub(x, p));
+            if best.is_none_or(|(_, _, bd)| d < bd) {
+                best = Some((c, projected, d));
+            }
+        }
+        match best {
+            Some((cell, xi, miss)) if miss <= self.tolerance => Ok(Location {
+                cell,
+                xi,
+                node: None,
+                miss,
+                point: p,
+            }),
+            other => Err(LocateError {
+                point: p,
+                closest: other.map_or(f64::INFINITY, |b| b.2),
+            }),
+        }
+    }
+
+    /// The reference point of `p` in cell `c` (`None` if the map cannot be inverted
+    /// there, or the point is far outside).
+    fn reference_point(&self, c: usize, data: &CellData, p: Point) -> Option<[f64; 3]> {
+        let guess = data.affine.map(|(x0, inv)| apply(&inv, sub(p, x0)));
+        if !data.curved {
+            return guess;
+        }
+        let xi0 = match guess {
+            Some(xi) => {
+                if barycentric(xi).into_iter().fold(f64::INFINITY, f64::min) < FAR_OUTSIDE {
+                    return None;
+                }
+                xi
+            }
+            None => [0.25; 3],
+        };
+        newton(&self.mesh.cell_geometry(c), p, xi0)
+    }
+}
+
+/// Bounding box (of the Bézier control points, padded) and affine inverse of a cell.
+fn cell_data(mesh: &QuadraticMesh, c: usize, tolerance: f64) -> CellData {
+    let x = mesh.cell_geometry(c);
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let mut include = |q: Point| {
+        for a in 0..3 {
+            lo[a] = lo[a].min(q[a]);
+            hi[a] = hi[a].max(q[a]);
+        }
+    };
+    let mut curved = false;
+    for v in &x[..4] {
+        include(*v);
+    }
+    let scale = crate::mesh::norm(sub(x[1], x[0]));
+    for (k, [a, b]) in TET_EDGES.iter().enumerate() {
+        let mid = [0, 1, 2].map(|d| 0.5 * (x[*a][d] + x[*b][d]));
+        let m = x[4 + k];
+        let control = [0, 1, 2].map(|d| 2.0 * m[d] - mid[d]);
+        include(control);
+        if crate::mesh::norm(sub(m, mid)) > 1e-12 * scale {
+            curved = true;
+        }
+    }
+    // A little more than the tolerance, so a point within it of the cell is in the box.
+    let pad = 2.0 * tolerance + 1e-12 * (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+    for a in 0..3 {
+        lo[a] -= pad;
+        hi[a] += pad;
+    }
+    let (e1, e2, e3) = (sub(x[1], x[0]), sub(x[2], x[0]), sub(x[3], x[0]));
+    let j = [
+        [e1[0], e2[0], e3[0]],
+        [e1[1], e2[1], e3[1]],
+        [e1[2], e2[2], e3[2]],
+    ];
+    let (det, inv) = invert3(j);
+    let ok = det.is_finite() && det > 0.0 && inv.iter().flatten().all(|v| v.is_finite());
+    CellData {
+        lo,
+        hi,
+        affine: ok.then_some((x[0], inv)),
+        curved,
+    }
+}
+
+#[inline]
+fn apply(m: &[[f64; 3]; 3], v: Point) -> [f64; 3] {
+    [0, 1, 2].map(|a| m[a][0] * v[0] + m[a][1] * v[1] + m[a][2] * v[2])
+}
+
+/// Newton's method for `x(ξ) = p` on a P2 cell; `None` if the Jacobian degenerates
+/// or the iteration does not converge.
+fn newton(nodes: &[Point; P2_NODES], p: Point, mut xi: [f64; 3]) -> Option<[f64; 3]> {
+    let mut last_step = f64::INFINITY;
+    for _ in 0..MAX_NEWTON {
+        let r = sub(map_point(nodes, &p2_values(xi)), p);
+        let map = MapAtPoint::new(nodes, &p2_ref_gradients(xi));
+        if !(map.det_j.is_finite() && map.det_j > 0.0) {
+            return None;
+        }
+        let step = apply(&map.inv_j, r);
+        for a in 0..3 {
+            xi[a] -= step[a];
+        }
+        last_step = step.iter().fold(0.0, |m, s| m.max(s.abs()));
+        if !last_step.is_finite() {
+            return None;
+        }
+        if last_step <= 1e-15 {
+            return Some(xi);
+        }
+    }
+    (last_step <= 1e-10).then_some(xi)
+}
+
+/// Euclidean projection of `xi` onto the reference tetrahedron `{ξ ≥ 0, Σξ ≤ 1}`.
+pub fn project_to_reference(xi: [f64; 3]) -> [f64; 3] {
+    let clamped = xi.map(|v| v.max(0.0));
+    if clamped.iter().sum::<f64>() <= 1.0 {
+        return clamped;
+    }
+    // Otherwise Σξ = 1 is active: project onto the triangle {ξ ≥ 0, Σξ = 1}
+    // (threshold θ from the sorted coordinates).
+    let mut u = xi;
+    u.sort_unstable_by(|a, b| b.total_cmp(a));
+    let mut cumulative = 0.0;
+    let mut theta = 0.0;
+    for (j, &uj) in u.iter().enumerate() {
+        cumulative += uj;
+        let t = (cumulative - 1.0) / (j + 1) as f64;
+        if uj - t > 0.0 {
+            theta = t;
+        }
+    }
+    xi.map(|v| (v - theta).max(0.0))
+}
+
+/// Barycentric coordinates of `p` in the straight tetrahedron `x` (`None` if degenerate).
+fn affine_barycentric(x: [Point; 4], p: Point) -> Option<[f64; 4]> {
+    let (e1, e2, e3) = (sub(x[1], x[0]), sub(x[2], x[0]), sub(x[3], x[0]));
+    let j = [
+        [e1[0], e2[0], e3[0]],
+        [e1[1], e2[1], e3[1]],
+        [e1[2], e2[2], e3[2]],
+    ];
+    let (det, inv) = invert3(j);
+    if !(det.is_finite() && det > 0.0) {
+        return None;
+    }
+    Some(barycentric(apply(&inv, sub(p, x[0]))))
+}
+
+/// Statistics of the location of the new nodes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TransferReport {
+    /// Number of new nodes (dofs).
+    pub num_points: usize,
+    /// Nodes that coincide bit for bit with an old node (values copied).
+    pub num_coincident: usize,
+    /// Nodes outside every searched cell, given the closest point of the nearest one.
+    pub num_outside: usize,
+    /// The largest distance of such a node from the old cells (0 if none).
+    pub max_miss: f64,
+    /// The new node with the largest miss.
+    pub worst_point: Option<usize>,
+}
+
+/// A transfer operator: each new value as a weighted sum of old values. Built once
+/// per (old mesh, new mesh) pair and applied to any number of fields.
+#[derive(Clone, Debug)]
+pub struct TransferPlan {
+    offsets: Vec<u32>,
+    sources: Vec<u32>,
+    weights: Vec<f64>,
+    num_sources: usize,
+    report: TransferReport,
+}
+
+/// One new value's weighted sources: up to ten.
+type Row = ([u32; P2_NODES], [f64; P2_NODES], u8, f64, bool);
+
+impl TransferPlan {
+    /// The interpolation of P1 fields of `old_space` at the dofs of `new_space`
+    /// (same subdomain), searching only the old subdomain's cells.
+    pub fn p1(
+        old_mesh: &QuadraticMesh,
+        old_space: &SubdomainSpace,
+        new_mesh: &QuadraticMesh,
+        new_space: &SubdomainSpace,
+        options: &TransferOptions,
+    ) -> Result<Self, TransferError> {
+        if old_space.subdomain != new_space.subdomain {
+            return Err(TransferError::SubdomainMismatch {
+                old: old_space.subdomain,
+                new: new_space.subdomain,
+            });
+        }
+        check_len(
+            "the old space's vertex map",
+            old_mesh.num_vertices(),
+            old_space.dof_of_vertex.len(),
+        )?;
+        check_len(
+            "the new space's vertex map",
+            new_mesh.num_vertices(),
+            new_space.dof_of_vertex.len(),
+        )?;
+        let mut local = vec![u32::MAX; old_mesh.num_cells()];
+        for (k, &c) in old_space.cells.iter().enumerate() {
+            if let Some(slot) = local.get_mut(c as usize) {
+                *slot = k as u32;
+            }
+        }
+        let tolerance = absolute_tolerance(old_mesh, options);
+        let locator = CellLocator::over_cells(old_mesh, old_space.cells.clone(), tolerance);
+        let subdomain = Some(old_space.subdomain);
+        let rows: Vec<Result<Row, TransferError>> = new_space
+            .vertex
+            .par_iter()
+            .enumerate()
+            .map(|(d, &v)| {
+                let p = new_mesh.linear.vertices[v as usize];
+                let loc = locator
+                    .locate(p)
+                    .map_err(|e| not_found(d, e, tolerance, subdomain))?;
+                let k = local[loc.cell as usize] as usize;
+                let dofs = old_space.dofmap.cell(k);
+                let mut row: Row = ([0; P2_NODES], [0.0; P2_NODES], 0, loc.miss, false);
+                match loc.node {
+                    Some(i) if (i as usize) < 4 => {
+                        row.0[0] = dofs[i as usize];
+                        row.1[0] = 1.0;
+                        row.2 = 1;
+                        row.4 = true;
+                        return Ok(row);
+                    }
+                    _ => {}
+                }
+                let lambda = match options.p1_evaluation {
+                    P1Evaluation::Affine => {
+                        affine_barycentric(old_mesh.linear.cell_points(loc.cell as usize), loc.point)
+                            .unwrap_or_else(|| barycentric(loc.xi))
+                    }
+                    P1Evaluation::Isoparametric => barycentric(loc.xi),
+                };
+                for i in 0..4 {
+                    row.0[i] = dofs[i];
+                    row.1[i] = lambda[i];
+                }
+                row.2 = 4;
+                Ok(row)
+            })
+            .collect();
+        Self::from_rows(rows, old_space.num_dofs())
+    }
+
+    /// The interpolation of P2 fields given per geometry node of `old_mesh` at the
+    /// geometry nodes of `new_mesh`, searching all cells (the velocity is continuous).
+    pub fn p2(
+        old_mesh: &QuadraticMesh,
+        new_mesh: &QuadraticMesh,
+        options: &TransferOptions,
+    ) -> Result<Self, TransferError> {
+        let tolerance = absolute_tolerance(old_mesh, options);
+        let locator = CellLocator::new(old_mesh, None, tolerance);
+        let rows: Vec<Result<Row, TransferError>> = (0..new_mesh.num_nodes() as u32)
+            .into_par_iter()
+            .map(|n| {
+                let p = new_mesh.node(n);
+                let loc = locator
+                    .locate(p)
+                    .map_err(|e| not_found(n as usize, e, tolerance, None))?;
+                let nodes = &old_mesh.cell_nodes[loc.cell as usize];
+                let mut row: Row = ([0; P2_NODES], [0.0; P2_NODES], 0, loc.miss, false);
+                if let Some(i) = loc.node {
+                    row.0[0] = nodes[i as usize];
+                    row.1[0] = 1.0;
+                    row.2 = 1;
+                    row.4 = true;
+                } else {
+                    row.0 = *nodes;
+                    row.1 = p2_values(loc.xi);
+                    row.2 = P2_NODES as u8;
+                }
+                Ok(row)
+            })
+            .collect();
+        Self::from_rows(rows, old_mesh.num_nodes())
+    }
+
+    fn from_rows(
+        rows: Vec<Result<Row, TransferError>>,
+        num_sources: usize,
+    ) -> Result<Self, TransferError> {
+        let mut plan = TransferPlan {
+            offsets: Vec::with_capacity(rows.len() + 1),
+            sources: Vec::with_capacity(4 * rows.len()),
+            weights: Vec::with_capacity(4 * rows.len()),
+            num_sources,
+            report: TransferReport {
+                num_points: rows.len(),
+                ..TransferReport::default()
+            },
+        };
+        plan.offsets.push(0);
+        for (i, row) in rows.into_iter().enumerate() {
+            let (sources, weights, len, miss, coincident) = row?;
+            plan.sources.extend_from_slice(&sources[..len as usize]);
+            plan.weights.extend_from_slice(&weights[..len as usize]);
+            plan.offsets.push(plan.sources.len() as u32);
+            if coincident {
+                plan.report.num_coincident += 1;
+            }
+            if miss > 0.0 {
+                plan.report.num_outside += 1;
+                if miss > plan.report.max_miss {
+                    plan.report.max_miss = miss;
+                    plan.report.worst_point = Some(i);
+                }
+            }
+        }
+        Ok(plan)
+    }
+
+    /// Location statistics.
+    pub fn report(&self) -> &TransferReport {
+        &self.report
+    }
+
+    /// Number of new values.
+    pub fn num_targets(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Number of old values expected by [`TransferPlan::apply`].
+    pub fn num_sources(&self) -> usize {
+        self.num_sources
+    }
+
+    /// The new values of a field with `N` components per old dof or node.
+    pub fn apply<const N: usize>(&self, old: &[[f64; N]]) -> Result<Vec<[f64; N]>, TransferError> {
+        check_len("the old field", self.num_sources, old.len())?;
+        Ok(self
+            .offsets
+            .par_windows(2)
+            .map(|w| {
+                let (a, b) = (w[0] as usize, w[1] as usize);
+                let mut out = [0.0; N];
+                for (&s, &wt) in self.sources[a..b].iter().zip(&self.weights[a..b]) {
+                    let v = &old[s as usize];
+                    for m in 0..N {
+                        out[m] += wt * v[m];
+                    }
+                }
+                out
+            })
+            .collect())
+    }
+}
+
+fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), TransferError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(TransferError::LengthMismatch {
+            what,
+            expected,
+            found,
+        })
+    }
+}
+
+fn absolute_tolerance(mesh: &QuadraticMesh, options: &TransferOptions) -> f64 {
+    let d = &mesh.linear.domain;
+    options.relative_tolerance * d.length_x.max(d.height).max(d.length_z)
+}
+
+fn not_found(
+    index: usize,
+    e: LocateError,
+    tolerance: f64,
+    subdomain: Option<Subdomain>,
+) -> TransferError {
+    TransferError::PointNotFound {
+        index,
+        point: e.point,
+        closest: e.closest,
+        tolerance,
+        subdomain,
+    }
+}
+
+/// Interpolates the P1 field `old_values` (`N` components per dof of `old_space`)
+/// at the dofs of `new_space` (same subdomain), with the default
+/// [`TransferOptions`]. For several fields, build one [`TransferPlan::p1`] and apply it.
+pub fn transfer_p1<const N: usize>(
+    old_mesh: &QuadraticMesh,
+    old_space: &SubdomainSpace,
+    old_values: &[[f64; N]],
+    new_mesh: &QuadraticMesh,
+    new_space: &SubdomainSpace,
+) -> Result<Vec<[f64; N]>, TransferError> {
+    check_len("the old field", old_space.num_dofs(), old_values.len())?;
+    TransferPlan::p1(
+        old_mesh,
+        old_space,
+        new_mesh,
+        new_space,
+        &TransferOptions::default(),
+    )?
+    .apply(old_values)
+}
+
+/// Interpolates a P2 vector field given per geometry node of `old_mesh` (e.g. the
+/// velocity, as an initial guess) at the geometry nodes of `new_mesh`, with the
+/// default [`TransferOptions`].
+pub fn transfer_p2_vector(
+    old_mesh: &QuadraticMesh,
+    old_node_values: &[[f64; 3]],
+    new_mesh: &QuadraticMesh,
+) -> Result<Vec<[f64; 3]>, TransferError> {
+    check_len("the old field", old_mesh.num_nodes(), old_node_values.len())?;
+    TransferPlan::p2(old_mesh, new_mesh, &TransferOptions::default())?.apply(old_node_values)
+}
