@@ -372,3 +372,308 @@ pub fn needs_remesh(mesh: &QuadraticMesh, threshold: f64) -> Option<MeshHealth> 
     let ok = health.min_radius_ratio >= threshold && health.min_relative_det_j >= threshold;
     (!ok).then_some(health)
 }
+
+/// Meshes shared by the remesh and transfer tests (built once per test binary).
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::*;
+    use crate::fem::subdomain::SubdomainSpace;
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::BoxDomain;
+    use std::sync::OnceLock;
+
+    /// The box's centre (x, z): translated, as after some ALE steps.
+    pub const CENTRE_XZ: [f64; 2] = [0.7, -0.4];
+
+    /// The particle's centre.
+    pub const CENTRE: Point = [CENTRE_XZ[0], 0.0, CENTRE_XZ[1]];
+
+    /// The box `5 × 4 × 5` about [`CENTRE_XZ`].
+    pub fn domain() -> BoxDomain {
+        BoxDomain {
+            centre_xz: CENTRE_XZ,
+            ..BoxDomain::new(5.0, 4.0, 5.0)
+        }
+    }
+
+    /// The sizes of [`base`].
+    pub fn base_sizes() -> MeshSizes {
+        MeshSizes {
+            at_particle: 0.3,
+            far: 0.8,
+            grading_distance: 1.5,
+        }
+    }
+
+    /// Other sizes (same surface triangles, different volume cells).
+    pub fn other_sizes() -> MeshSizes {
+        MeshSizes {
+            at_particle: 0.22,
+            far: 0.6,
+            grading_distance: 1.0,
+        }
+    }
+
+    /// A unit sphere about [`CENTRE`] with surface edge `edge`, curved P2 geometry.
+    pub fn sphere_mesh(edge: f64, sizes: &MeshSizes) -> QuadraticMesh {
+        let surface = SurfaceMesh::sphere(CENTRE, 1.0, edge).expect("sphere");
+        let lin = Gmsh::default()
+            .mesh(&domain(), &surface, sizes)
+            .expect("gmsh meshes the sphere");
+        QuadraticMesh::curved(lin, |p| {
+            let d = crate::mesh::sub(p, CENTRE);
+            let r = crate::mesh::norm(d);
+            [0, 1, 2].map(|a| CENTRE[a] + d[a] / r)
+        })
+    }
+
+    /// The base mesh: surface edge 0.3.
+    pub fn base() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| sphere_mesh(0.3, &base_sizes()))
+    }
+
+    /// [`base`] remeshed with [`other_sizes`].
+    pub fn remeshed() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| {
+            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01).expect("remesh of the base")
+        })
+    }
+
+    /// A different discretisation of the same sphere: surface edge 0.22.
+    pub fn finer_sphere() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| sphere_mesh(0.22, &other_sizes()))
+    }
+
+    /// The P1 space of `subdomain`, with or without periodic identification.
+    pub fn space(mesh: &QuadraticMesh, subdomain: Subdomain, periodic: bool) -> SubdomainSpace {
+        let map = if periodic {
+            PeriodicMap::new(&mesh.linear).expect("periodic faces match")
+        } else {
+            PeriodicMap::none(mesh.num_vertices())
+        };
+        SubdomainSpace::new(mesh, &map, subdomain)
+    }
+
+    /// A smooth shear `x += amplitude · y · w(r)` about [`CENTRE`], `w = 1` for
+    /// `r ≤ inner`, falling smoothly to 0 at `r = outer` (`outer = ∞`: everywhere).
+    pub fn shear(amplitude: f64, inner: f64, outer: f64) -> impl Fn(Point) -> Point {
+        move |p: Point| {
+            let r = crate::mesh::norm(crate::mesh::sub(p, CENTRE));
+            let w = if r <= inner {
+                1.0
+            } else if r >= outer {
+                0.0
+            } else {
+                let t = (r - inner) / (outer - inner);
+                1.0 - t * t * (3.0 - 2.0 * t)
+            };
+            [p[0] + amplitude * p[1] * w, p[1], p[2]]
+        }
+    }
+
+    /// `mesh` with every geometry node mapped by `f`.
+    pub fn mapped(mesh: &QuadraticMesh, f: impl Fn(Point) -> Point) -> QuadraticMesh {
+        let mut m = mesh.clone();
+        for n in 0..m.num_nodes() as u32 {
+            let p = m.node(n);
+            *m.node_mut(n) = f(p);
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::*;
+    use super::*;
+    use crate::analysis::shape::{particle_surface, shape_metrics};
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::structured::box_mesh;
+    use crate::mesh::BoxDomain;
+
+    /// The curved particle surface as six-node triangles (without
+    /// `QuadraticMesh::interface_faces`, which needs the box faces on the box).
+    fn curved_surface(mesh: &QuadraticMesh) -> Vec<[Point; 6]> {
+        interface_faces(&mesh.linear)
+            .into_iter()
+            .map(|f| {
+                let v = face_vertices(&mesh.linear, f).map(|v| mesh.node(v));
+                let e = face_edge_nodes(mesh, f).map(|(_, n)| mesh.node(n));
+                [v[0], v[1], v[2], e[0], e[1], e[2]]
+            })
+            .collect()
+    }
+
+    /// Sorted positions of the particle-surface geometry nodes (vertices and edge nodes).
+    fn surface_nodes(mesh: &QuadraticMesh) -> Vec<Point> {
+        let mut points: Vec<Point> = curved_surface(mesh).into_iter().flatten().collect();
+        points.sort_unstable_by(|a, b| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        points.dedup();
+        points
+    }
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn surface_mesh_is_the_interface_and_outward() {
+        let mesh = base();
+        let (surface, old_vertex) = particle_surface_mesh(mesh);
+        surface.check_closed_outward().unwrap();
+        assert_eq!(surface.num_triangles(), mesh.interface_faces().len());
+        // The mesher puts the particle's points first: the map is the identity.
+        assert!(old_vertex.iter().enumerate().all(|(i, &v)| v as usize == i));
+        for (p, &v) in surface.points.iter().zip(&old_vertex) {
+            assert_eq!(*p, mesh.linear.vertices[v as usize]);
+        }
+        let empty = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| false));
+        let (s, v) = particle_surface_mesh(&empty);
+        assert!(s.points.is_empty() && s.triangles.is_empty() && v.is_empty());
+    }
+
+    #[test]
+    fn remesh_keeps_the_curved_surface_exactly() {
+        let (old, new) = (base(), remeshed());
+        let (v_old, v_new) = (
+            shape_metrics(&particle_surface(old)).volume,
+            shape_metrics(&particle_surface(new)).volume,
+        );
+        println!(
+            "base {} cells, remeshed {} cells; volume {v_old:.15} → {v_new:.15} (rel {:.2e})",
+            old.num_cells(),
+            new.num_cells(),
+            relative(v_new, v_old)
+        );
+        assert_ne!(old.num_cells(), new.num_cells());
+        assert!(relative(v_new, v_old) < 1e-14);
+        assert_eq!(surface_nodes(old), surface_nodes(new));
+        assert_eq!(new.linear.domain, old.linear.domain);
+        PeriodicMap::new(&new.linear).unwrap();
+        // Interior edge nodes at midpoints: only cells touching the surface are curved.
+        let h = mesh_health(new);
+        println!("remeshed: {h:?}");
+        assert!(h.min_relative_det_j > 0.0 && h.num_curved_cells > 0);
+        let on_surface: std::collections::HashSet<u32> = new
+            .interface_faces()
+            .iter()
+            .flat_map(|f| f.vertices)
+            .collect();
+        for c in 0..new.num_cells() {
+            if !new.is_affine(c) {
+                assert!(new.linear.cells[c].iter().filter(|v| on_surface.contains(v)).count() >= 2);
+            }
+        }
+    }
+
+    #[test]
+    fn health_of_fresh_and_sheared_meshes() {
+        let fresh = mesh_health(base());
+        println!("base: {fresh:?}");
+        assert!(fresh.min_radius_ratio > 0.05 && fresh.min_relative_det_j > 0.5);
+        assert!(needs_remesh(base(), 0.05).is_none());
+        let sheared = mapped(base(), shear(0.5, 1.1, 1.95));
+        let h = mesh_health(&sheared);
+        println!("sheared: {h:?}");
+        assert!(h.min_radius_ratio < fresh.min_radius_ratio);
+        assert!(needs_remesh(&sheared, 0.9).is_some());
+    }
+
+    #[test]
+    fn remesh_of_a_sheared_particle_keeps_surface_and_volume() {
+        // x += 0.3 y on every node: a sheared ellipsoid (volume-preserving), distorted cells.
+        let before = base();
+        let sheared = mapped(before, shear(0.3, f64::INFINITY, f64::INFINITY));
+        let m0 = shape_metrics(&particle_surface(before));
+        let m1 = shape_metrics(&curved_surface(&sheared));
+        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01).unwrap();
+        let m2 = shape_metrics(&particle_surface(&new));
+        // The same surface triangles, listed in the new mesh's order.
+        assert_eq!(curved_surface(&new).len(), curved_surface(&sheared).len());
+        println!(
+            "sheared: D {:.4}, θ {:.2}°, volume {:.15} (sphere mesh {:.15}), remeshed {:.15}; {:?}",
+            m1.deformation,
+            m1.theta_deg,
+            m1.volume,
+            m0.volume,
+            m2.volume,
+            mesh_health(&new)
+        );
+        assert!(m1.deformation > 0.1);
+        assert!(relative(m1.volume, m0.volume) < 1e-13);
+        assert!(relative(m2.volume, m1.volume) < 1e-14);
+        assert_eq!(surface_nodes(&sheared), surface_nodes(&new));
+        PeriodicMap::new(&new.linear).unwrap();
+    }
+
+    #[test]
+    fn translated_box_is_remeshed_in_place() {
+        let shift = [1.3, 0.0, -0.9];
+        let mut moved = mapped(base(), |p| [p[0] + shift[0], p[1], p[2] + shift[2]]);
+        moved.linear.domain.centre_xz[0] += shift[0];
+        moved.linear.domain.centre_xz[1] += shift[2];
+        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01).unwrap();
+        assert_eq!(new.linear.domain.centre_xz, moved.linear.domain.centre_xz);
+        let (lo, hi) = (new.linear.domain.min(), new.linear.domain.max());
+        assert!(new
+            .linear
+            .vertices
+            .iter()
+            .all(|p| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a])));
+        PeriodicMap::new(&new.linear).unwrap();
+        assert_eq!(surface_nodes(&moved), surface_nodes(&new));
+    }
+
+    #[test]
+    fn failures_are_typed() {
+        let empty = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| false));
+        assert!(matches!(
+            remesh(&empty, &Gmsh::default(), &base_sizes(), 0.1),
+            Err(RemeshError::NoParticleSurface)
+        ));
+        match remesh(base(), &Gmsh::default(), &base_sizes(), 0.99) {
+            Err(RemeshError::LowQuality {
+                radius_ratio,
+                threshold,
+                ..
+            }) => assert!(radius_ratio < threshold),
+            other => panic!("expected LowQuality, got {other:?}"),
+        }
+        // Pull one surface edge node far inwards: the curved cells on that edge fold.
+        let mut bent = base().clone();
+        let face = bent.interface_faces()[0];
+        let node = bent.face_nodes(&face)[3];
+        let [a, b] = [face.vertices[0], face.vertices[1]].map(|v| bent.node(v));
+        let length = crate::mesh::norm(crate::mesh::sub(a, b));
+        let p = bent.node(node);
+        let d = crate::mesh::sub(p, CENTRE);
+        let r = crate::mesh::norm(d);
+        *bent.node_mut(node) = [0, 1, 2].map(|k| p[k] - 0.7 * length * d[k] / r);
+        let h = mesh_health(&bent);
+        println!("bent: {h:?}");
+        assert!(h.min_relative_det_j < 0.0);
+        assert!(needs_remesh(&bent, 0.01).is_some());
+        assert!(matches!(
+            remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
+            Err(RemeshError::InvertedCurvedCell { .. })
+        ));
+        // The mesher's own errors pass through: a wall too close.
+        let mut tight = base().clone();
+        tight.linear.domain.height = 2.05;
+        assert!(matches!(
+            remesh(&tight, &Gmsh::default(), &base_sizes(), 0.01),
+            Err(RemeshError::Mesher(_))
+        ));
+    }
+}
