@@ -83,7 +83,8 @@ fn interface_faces(mesh: &TetMesh) -> Vec<(u32, u8)> {
                     open.insert(key, (c as u32, l as u8));
                 }
                 Some((other, lo)) => {
-                    let (mine, theirs) = (mesh.cell_subdomain[c], mesh.cell_subdomain[other as usize]);
+                    let (mine, theirs) =
+                        (mesh.cell_subdomain[c], mesh.cell_subdomain[other as usize]);
                     if mine != theirs {
                         out.push(if mine == Subdomain::Particle {
                             (c as u32, l as u8)
@@ -131,10 +132,7 @@ pub fn particle_surface_mesh(mesh: &QuadraticMesh) -> (SurfaceMesh, Vec<u32>) {
 }
 
 fn surface_from_faces(mesh: &TetMesh, faces: &[(u32, u8)]) -> (SurfaceMesh, Vec<u32>) {
-    let mut old_vertex: Vec<u32> = faces
-        .iter()
-        .flat_map(|&f| face_vertices(mesh, f))
-        .collect();
+    let mut old_vertex: Vec<u32> = faces.iter().flat_map(|&f| face_vertices(mesh, f)).collect();
     old_vertex.sort_unstable();
     old_vertex.dedup();
     let mut point_of = HashMap::with_capacity(old_vertex.len());
@@ -219,8 +217,11 @@ pub fn remesh(
         }
     }
     let health = mesh_health(&mesh);
+    // Written so that NaN fails.
+    let good_ratio = health.min_radius_ratio >= min_quality;
+    let positive_det_j = health.min_relative_det_j > 0.0;
     if let Some(cell) = health.worst_cell {
-        if !(health.min_radius_ratio >= min_quality) {
+        if !good_ratio {
             return Err(RemeshError::LowQuality {
                 radius_ratio: health.min_radius_ratio,
                 threshold: min_quality,
@@ -230,7 +231,7 @@ pub fn remesh(
         }
     }
     if let Some(cell) = health.worst_curved_cell {
-        if !(health.min_relative_det_j > 0.0) {
+        if !positive_det_j {
             return Err(RemeshError::InvertedCurvedCell {
                 cell,
                 relative_det_j: health.min_relative_det_j,
@@ -538,7 +539,10 @@ mod tests {
         for (p, &v) in surface.points.iter().zip(&old_vertex) {
             assert_eq!(*p, mesh.linear.vertices[v as usize]);
         }
-        let empty = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| false));
+        let empty =
+            QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| {
+                false
+            }));
         let (s, v) = particle_surface_mesh(&empty);
         assert!(s.points.is_empty() && s.triangles.is_empty() && v.is_empty());
     }
@@ -572,7 +576,13 @@ mod tests {
             .collect();
         for c in 0..new.num_cells() {
             if !new.is_affine(c) {
-                assert!(new.linear.cells[c].iter().filter(|v| on_surface.contains(v)).count() >= 2);
+                assert!(
+                    new.linear.cells[c]
+                        .iter()
+                        .filter(|v| on_surface.contains(v))
+                        .count()
+                        >= 2
+                );
             }
         }
     }
@@ -637,7 +647,10 @@ mod tests {
 
     #[test]
     fn failures_are_typed() {
-        let empty = QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| false));
+        let empty =
+            QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| {
+                false
+            }));
         assert!(matches!(
             remesh(&empty, &Gmsh::default(), &base_sizes(), 0.1),
             Err(RemeshError::NoParticleSurface)

@@ -106,6 +106,14 @@ pub enum TransferError {
         /// Actual length.
         found: usize,
     },
+    /// A space does not belong to the mesh it is given with.
+    #[error("the {which} space does not belong to the {which} mesh: {reason}")]
+    SpaceNotOnMesh {
+        /// `"old"` or `"new"`.
+        which: &'static str,
+        /// What does not match.
+        reason: &'static str,
+    },
     /// The old and new spaces belong to different subdomains.
     #[error("cannot transfer a field of the {old:?} subdomain to the {new:?} subdomain")]
     SubdomainMismatch {
@@ -211,7 +219,10 @@ impl BinGrid {
         }
         let extent = [0, 1, 2].map(|a| hi[a] - lo[a]);
         let max_extent = extent.iter().copied().fold(0.0, f64::max);
-        let mut width = (extent.iter().map(|e| e.max(1e-3 * max_extent)).product::<f64>()
+        let mut width = (extent
+            .iter()
+            .map(|e| e.max(1e-3 * max_extent))
+            .product::<f64>()
             / num_finite as f64)
             .cbrt();
         if !(width.is_finite() && width > 0.0) {
@@ -358,8 +369,10 @@ impl<'m> CellLocator<'m> {
     /// within the tolerance of the box already).
     pub fn wrap(&self, mut p: Point) -> Point {
         let d = &self.domain;
-        for (a, centre, length) in [(0, d.centre_xz[0], d.length_x), (2, d.centre_xz[1], d.length_z)]
-        {
+        for (a, centre, length) in [
+            (0, d.centre_xz[0], d.length_x),
+            (2, d.centre_xz[1], d.length_z),
+        ] {
             let offset = p[a] - centre;
             if length > 0.0 && offset.abs() > 0.5 * length + self.tolerance {
                 p[a] -= length * (offset / length).round();
@@ -414,10 +427,7 @@ impl<'m> CellLocator<'m> {
                 });
             }
             let projected = project_to_reference(xi);
-            let x = map_point(
-                &self.mesh.cell_geometry(c as usize),
-                &p2_values(projected),
-            );
+            let x = map_point(&self.mesh.cell_geometry(c as usize), &p2_values(projected));
             let d = crate::mesh::norm(sub(x, p));
             if best.is_none_or(|(_, _, bd)| d < bd) {
                 best = Some((c, projected, d));
@@ -598,8 +608,38 @@ pub struct TransferPlan {
     report: TransferReport,
 }
 
-/// One new value's weighted sources: up to ten.
-type Row = ([u32; P2_NODES], [f64; P2_NODES], u8, f64, bool);
+/// One new value's weighted sources (up to ten) and how its node was located.
+struct Row {
+    sources: [u32; P2_NODES],
+    weights: [f64; P2_NODES],
+    len: usize,
+    miss: f64,
+    coincident: bool,
+}
+
+impl Row {
+    /// The value of one old dof or node, unchanged.
+    fn copy(source: u32) -> Self {
+        let mut row = Row::weighted(&[source], &[1.0], 0.0);
+        row.coincident = true;
+        row
+    }
+
+    /// `Σ weights[i] · old[sources[i]]`.
+    fn weighted(sources: &[u32], weights: &[f64], miss: f64) -> Self {
+        let len = sources.len().min(weights.len()).min(P2_NODES);
+        let mut row = Row {
+            sources: [0; P2_NODES],
+            weights: [0.0; P2_NODES],
+            len,
+            miss,
+            coincident: false,
+        };
+        row.sources[..len].copy_from_slice(&sources[..len]);
+        row.weights[..len].copy_from_slice(&weights[..len]);
+        row
+    }
+}
 
 impl TransferPlan {
     /// The interpolation of P1 fields of `old_space` at the dofs of `new_space`
@@ -617,16 +657,26 @@ impl TransferPlan {
                 new: new_space.subdomain,
             });
         }
-        check_len(
-            "the old space's vertex map",
-            old_mesh.num_vertices(),
-            old_space.dof_of_vertex.len(),
-        )?;
-        check_len(
-            "the new space's vertex map",
-            new_mesh.num_vertices(),
-            new_space.dof_of_vertex.len(),
-        )?;
+        for (which, mesh, space) in [("old", old_mesh, old_space), ("new", new_mesh, new_space)] {
+            let reason = if space.dof_of_vertex.len() != mesh.num_vertices() {
+                Some("its vertex map has another length than the mesh's vertices")
+            } else if space.cells.iter().any(|&c| c as usize >= mesh.num_cells()) {
+                Some("it lists cells the mesh does not have")
+            } else if space
+                .vertex
+                .iter()
+                .any(|&v| v as usize >= mesh.num_vertices())
+            {
+                Some("its dofs refer to vertices the mesh does not have")
+            } else if space.dofmap.num_cells() != space.cells.len() {
+                Some("its dofmap and cell list differ in length")
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                return Err(TransferError::SpaceNotOnMesh { which, reason });
+            }
+        }
         let mut local = vec![u32::MAX; old_mesh.num_cells()];
         for (k, &c) in old_space.cells.iter().enumerate() {
             if let Some(slot) = local.get_mut(c as usize) {
@@ -647,30 +697,18 @@ impl TransferPlan {
                     .map_err(|e| not_found(d, e, tolerance, subdomain))?;
                 let k = local[loc.cell as usize] as usize;
                 let dofs = old_space.dofmap.cell(k);
-                let mut row: Row = ([0; P2_NODES], [0.0; P2_NODES], 0, loc.miss, false);
-                match loc.node {
-                    Some(i) if (i as usize) < 4 => {
-                        row.0[0] = dofs[i as usize];
-                        row.1[0] = 1.0;
-                        row.2 = 1;
-                        row.4 = true;
-                        return Ok(row);
-                    }
-                    _ => {}
+                if let Some(i) = loc.node.filter(|&i| i < 4) {
+                    return Ok(Row::copy(dofs[i as usize]));
                 }
                 let lambda = match options.p1_evaluation {
-                    P1Evaluation::Affine => {
-                        affine_barycentric(old_mesh.linear.cell_points(loc.cell as usize), loc.point)
-                            .unwrap_or_else(|| barycentric(loc.xi))
-                    }
+                    P1Evaluation::Affine => affine_barycentric(
+                        old_mesh.linear.cell_points(loc.cell as usize),
+                        loc.point,
+                    )
+                    .unwrap_or_else(|| barycentric(loc.xi)),
                     P1Evaluation::Isoparametric => barycentric(loc.xi),
                 };
-                for i in 0..4 {
-                    row.0[i] = dofs[i];
-                    row.1[i] = lambda[i];
-                }
-                row.2 = 4;
-                Ok(row)
+                Ok(Row::weighted(dofs, &lambda, loc.miss))
             })
             .collect();
         Self::from_rows(rows, old_space.num_dofs())
@@ -693,18 +731,10 @@ impl TransferPlan {
                     .locate(p)
                     .map_err(|e| not_found(n as usize, e, tolerance, None))?;
                 let nodes = &old_mesh.cell_nodes[loc.cell as usize];
-                let mut row: Row = ([0; P2_NODES], [0.0; P2_NODES], 0, loc.miss, false);
-                if let Some(i) = loc.node {
-                    row.0[0] = nodes[i as usize];
-                    row.1[0] = 1.0;
-                    row.2 = 1;
-                    row.4 = true;
-                } else {
-                    row.0 = *nodes;
-                    row.1 = p2_values(loc.xi);
-                    row.2 = P2_NODES as u8;
-                }
-                Ok(row)
+                Ok(match loc.node {
+                    Some(i) => Row::copy(nodes[i as usize]),
+                    None => Row::weighted(nodes, &p2_values(loc.xi), loc.miss),
+                })
             })
             .collect();
         Self::from_rows(rows, old_mesh.num_nodes())
@@ -726,9 +756,15 @@ impl TransferPlan {
         };
         plan.offsets.push(0);
         for (i, row) in rows.into_iter().enumerate() {
-            let (sources, weights, len, miss, coincident) = row?;
-            plan.sources.extend_from_slice(&sources[..len as usize]);
-            plan.weights.extend_from_slice(&weights[..len as usize]);
+            let Row {
+                sources,
+                weights,
+                len,
+                miss,
+                coincident,
+            } = row?;
+            plan.sources.extend_from_slice(&sources[..len]);
+            plan.weights.extend_from_slice(&weights[..len]);
             plan.offsets.push(plan.sources.len() as u32);
             if coincident {
                 plan.report.num_coincident += 1;
@@ -843,4 +879,358 @@ pub fn transfer_p2_vector(
 ) -> Result<Vec<[f64; 3]>, TransferError> {
     check_len("the old field", old_mesh.num_nodes(), old_node_values.len())?;
     TransferPlan::p2(old_mesh, new_mesh, &TransferOptions::default())?.apply(old_node_values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ale::remesh::fixtures::*;
+    use crate::ale::remesh::{mesh_health, remesh};
+    use crate::fem::element::p2_triangle;
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::{norm, FaceTag};
+    use std::time::Instant;
+
+    fn linear(p: Point) -> [f64; 3] {
+        [
+            1.0 + 2.0 * p[0] - 3.0 * p[1] + 0.5 * p[2],
+            -p[0] + 4.0 * p[2] + 0.25,
+            0.3 * p[1] - 0.7,
+        ]
+    }
+
+    /// Linear and compatible with the periodic identification (no x, z dependence).
+    fn linear_in_y(p: Point) -> [f64; 2] {
+        [2.0 - 3.0 * p[1], 0.5 * p[1] + 1.0]
+    }
+
+    fn smooth(p: Point) -> [f64; 2] {
+        [
+            (1.3 * p[0]).sin() * (0.7 * p[1]).cos() + p[2],
+            (p[0] * p[2]).exp(),
+        ]
+    }
+
+    fn quadratic(p: Point) -> [f64; 3] {
+        [
+            p[0] * p[1] + p[2] * p[2],
+            1.0 - p[0] * p[0],
+            p[1] * p[2] + p[0],
+        ]
+    }
+
+    fn dof_values<const N: usize>(
+        mesh: &QuadraticMesh,
+        space: &SubdomainSpace,
+        f: impl Fn(Point) -> [f64; N],
+    ) -> Vec<[f64; N]> {
+        space
+            .vertex
+            .iter()
+            .map(|&v| f(mesh.linear.vertices[v as usize]))
+            .collect()
+    }
+
+    fn max_error<const N: usize>(values: &[[f64; N]], exact: &[[f64; N]]) -> f64 {
+        values
+            .iter()
+            .zip(exact)
+            .flat_map(|(a, b)| (0..N).map(move |m| (a[m] - b[m]).abs()))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn linear_p1_fields_transfer_exactly_between_remeshes() {
+        for (name, old, new) in [
+            ("base → remeshed", base(), remeshed()),
+            ("remeshed → base", remeshed(), base()),
+        ] {
+            for s in Subdomain::ALL {
+                // Without periodic identification every linear field is in the space.
+                let (os, ns) = (space(old, s, false), space(new, s, false));
+                let start = Instant::now();
+                let plan =
+                    TransferPlan::p1(old, &os, new, &ns, &TransferOptions::default()).unwrap();
+                let built = start.elapsed();
+                let out = plan.apply(&dof_values(old, &os, linear)).unwrap();
+                let error = max_error(&out, &dof_values(new, &ns, linear));
+                println!(
+                    "{name}, {s:?}: {} dofs, plan {:.1} ms, linear error {error:.2e}, {:?}",
+                    ns.num_dofs(),
+                    built.as_secs_f64() * 1e3,
+                    plan.report()
+                );
+                assert!(error < 1e-12, "{name} {s:?}: {error:e}");
+                // Surface vertices are kept by the remesh: their values are copied.
+                let surface_points = crate::ale::remesh::particle_surface_mesh(new)
+                    .0
+                    .num_points();
+                assert!(plan.report().num_coincident >= surface_points);
+                assert!(plan.report().max_miss <= 1e-12);
+                // With periodic identification: a periodic linear field.
+                let (os, ns) = (space(old, s, true), space(new, s, true));
+                let out =
+                    transfer_p1(old, &os, &dof_values(old, &os, linear_in_y), new, &ns).unwrap();
+                let error = max_error(&out, &dof_values(new, &ns, linear_in_y));
+                assert!(error < 1e-12, "{name} {s:?} periodic: {error:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn isoparametric_p1_evaluation_differs_in_curved_cells() {
+        let (old, new) = (base(), remeshed());
+        let options = TransferOptions {
+            p1_evaluation: P1Evaluation::Isoparametric,
+            ..TransferOptions::default()
+        };
+        for s in Subdomain::ALL {
+            let (os, ns) = (space(old, s, false), space(new, s, false));
+            let plan = TransferPlan::p1(old, &os, new, &ns, &options).unwrap();
+            let out = plan.apply(&dof_values(old, &os, linear)).unwrap();
+            let error = max_error(&out, &dof_values(new, &ns, linear));
+            // O(δ |∇f|), δ ≈ h²/8 the edge nodes' offset: not exact, but small.
+            println!("isoparametric P1 evaluation, {s:?}: linear-field error {error:.2e}");
+            assert!(error > 1e-8 && error < 0.1, "{s:?}: {error:e}");
+        }
+    }
+
+    #[test]
+    fn transfer_onto_an_unchanged_mesh_is_the_identity() {
+        let mesh = base();
+        for s in Subdomain::ALL {
+            let sp = space(mesh, s, true);
+            let old = dof_values(mesh, &sp, smooth);
+            for evaluation in [P1Evaluation::Affine, P1Evaluation::Isoparametric] {
+                let options = TransferOptions {
+                    p1_evaluation: evaluation,
+                    ..TransferOptions::default()
+                };
+                let plan = TransferPlan::p1(mesh, &sp, mesh, &sp, &options).unwrap();
+                assert_eq!(plan.report().num_coincident, sp.num_dofs());
+                assert_eq!(plan.apply(&old).unwrap(), old, "{s:?} {evaluation:?}");
+            }
+        }
+        let nodes: Vec<[f64; 3]> = (0..mesh.num_nodes() as u32)
+            .map(|n| {
+                let v = smooth(mesh.node(n));
+                [v[0], v[1], -v[0]]
+            })
+            .collect();
+        assert_eq!(transfer_p2_vector(mesh, &nodes, mesh).unwrap(), nodes);
+    }
+
+    #[test]
+    fn p2_transfer_is_exact_for_linear_fields() {
+        for (name, old, new) in [
+            ("base → remeshed", base(), remeshed()),
+            ("base → finer sphere", base(), finer_sphere()),
+        ] {
+            let at = |mesh: &QuadraticMesh, f: fn(Point) -> [f64; 3]| -> Vec<[f64; 3]> {
+                (0..mesh.num_nodes() as u32)
+                    .map(|n| f(mesh.node(n)))
+                    .collect()
+            };
+            let start = Instant::now();
+            let plan = TransferPlan::p2(old, new, &TransferOptions::default()).unwrap();
+            let built = start.elapsed();
+            let error = max_error(&plan.apply(&at(old, linear)).unwrap(), &at(new, linear));
+            let quadratic_error = max_error(
+                &plan.apply(&at(old, quadratic)).unwrap(),
+                &at(new, quadratic),
+            );
+            println!(
+                "P2 {name}: {} nodes, plan {:.1} ms, linear error {error:.2e}, quadratic error {quadratic_error:.2e}, {:?}",
+                new.num_nodes(),
+                built.as_secs_f64() * 1e3,
+                plan.report()
+            );
+            assert!(error < 1e-12, "{name}: {error:e}");
+            // Quadratics are exact in affine cells only.
+            assert!(quadratic_error < 1e-2, "{name}: {quadratic_error:e}");
+        }
+    }
+
+    #[test]
+    fn different_surfaces_need_a_tolerance() {
+        // Two triangulations of the sphere: their curved surfaces differ by O(h³), so
+        // new surface vertices lie slightly outside the old subdomains.
+        let (old, new) = (base(), finer_sphere());
+        let (os, ns) = (
+            space(old, Subdomain::Particle, false),
+            space(new, Subdomain::Particle, false),
+        );
+        let strict = TransferPlan::p1(old, &os, new, &ns, &TransferOptions::default());
+        assert!(
+            matches!(strict, Err(TransferError::PointNotFound { closest, tolerance, .. }) if closest > tolerance),
+            "{strict:?}"
+        );
+        println!("{}", strict.unwrap_err());
+        let loose = TransferOptions {
+            relative_tolerance: 1e-3,
+            ..TransferOptions::default()
+        };
+        let mut max_miss: f64 = 0.0;
+        for s in Subdomain::ALL {
+            let (os, ns) = (space(old, s, false), space(new, s, false));
+            let plan = TransferPlan::p1(old, &os, new, &ns, &loose).unwrap();
+            let out = plan.apply(&dof_values(old, &os, linear)).unwrap();
+            let error = max_error(&out, &dof_values(new, &ns, linear));
+            println!(
+                "different surfaces, {s:?}: linear error {error:.2e}, {:?}",
+                plan.report()
+            );
+            max_miss = max_miss.max(plan.report().max_miss);
+            // Affine evaluation extrapolates linear fields exactly.
+            assert!(error < 1e-12, "{s:?}: {error:e}");
+        }
+        assert!(max_miss > 1e-6 && max_miss < 5e-3, "{max_miss:e}");
+    }
+
+    #[test]
+    fn fields_of_a_deformed_mesh_follow_the_remesh() {
+        // A smooth shear of the particle and its surroundings that leaves the box
+        // faces in place; then a remesh around the sheared surface.
+        let old = mapped(base(), shear(0.3, 1.05, 1.95));
+        let health = mesh_health(&old);
+        println!("deformed: {health:?}");
+        assert!(health.min_radius_ratio > 0.0 && health.min_relative_det_j > 0.0);
+        let new = remesh(&old, &Gmsh::default(), &base_sizes(), 0.05).unwrap();
+        for s in Subdomain::ALL {
+            let (os, ns) = (space(&old, s, false), space(&new, s, false));
+            let out = transfer_p1(&old, &os, &dof_values(&old, &os, linear), &new, &ns).unwrap();
+            let error = max_error(&out, &dof_values(&new, &ns, linear));
+            println!("deformed → remeshed, {s:?}: linear error {error:.2e}");
+            assert!(error < 1e-12, "{s:?}: {error:e}");
+        }
+        let at = |mesh: &QuadraticMesh| -> Vec<[f64; 3]> {
+            (0..mesh.num_nodes() as u32)
+                .map(|n| linear(mesh.node(n)))
+                .collect()
+        };
+        let out = transfer_p2_vector(&old, &at(&old), &new).unwrap();
+        assert!(max_error(&out, &at(&new)) < 1e-12);
+    }
+
+    #[test]
+    fn points_on_periodic_faces_and_the_surface_are_located() {
+        let mesh = base();
+        let tol = 1e-8 * 5.0;
+        let all = CellLocator::new(mesh, None, tol);
+        let matrix = CellLocator::new(mesh, Some(Subdomain::Matrix), tol);
+        let particle = CellLocator::new(mesh, Some(Subdomain::Particle), tol);
+        let back =
+            |loc: &Location| map_point(&mesh.cell_geometry(loc.cell as usize), &p2_values(loc.xi));
+        let mut seen = std::collections::HashSet::new();
+        let mut worst: f64 = 0.0;
+        for face in mesh.linear.tagged_faces() {
+            let x = face.vertices.map(|v| mesh.node(v));
+            if face.tag == FaceTag::Interface {
+                // Points on the curved six-node triangle.
+                let nodes = mesh.face_nodes(&face).map(|n| mesh.node(n));
+                for (s, t) in [(1.0 / 3.0, 1.0 / 3.0), (0.2, 0.5)] {
+                    let (v, _, _) = p2_triangle(s, t);
+                    let mut p = [0.0; 3];
+                    for k in 0..6 {
+                        for a in 0..3 {
+                            p[a] += v[k] * nodes[k][a];
+                        }
+                    }
+                    let inside = particle.locate(p).unwrap();
+                    assert_eq!(inside.cell, face.cell);
+                    for loc in [inside, matrix.locate(p).unwrap(), all.locate(p).unwrap()] {
+                        assert!(loc.miss <= tol);
+                        worst = worst.max(norm(sub(back(&loc), p)));
+                    }
+                }
+            } else {
+                for w in [[1.0 / 3.0; 3], [0.6, 0.3, 0.1]] {
+                    let p = [0, 1, 2].map(|a| w[0] * x[0][a] + w[1] * x[1][a] + w[2] * x[2][a]);
+                    for loc in [matrix.locate(p).unwrap(), all.locate(p).unwrap()] {
+                        assert!(loc.miss <= tol);
+                        worst = worst.max(norm(sub(back(&loc), p)));
+                    }
+                    assert!(particle.locate(p).is_err());
+                }
+            }
+            seen.insert(format!("{:?}", face.tag));
+        }
+        println!("faces located, largest |x(ξ) − p| = {worst:.2e}");
+        assert_eq!(seen.len(), 7);
+        assert!(worst < 1e-12);
+        // A point one period beyond the box in x and z is wrapped into it.
+        let d = mesh.linear.domain;
+        let q = [d.min()[0] + 0.15, 0.3, d.max()[2] - 0.2];
+        let loc = matrix
+            .locate([q[0] + d.length_x, q[1], q[2] - 2.0 * d.length_z])
+            .unwrap();
+        assert!(norm(sub(loc.point, q)) < 1e-12 && norm(sub(back(&loc), q)) < 1e-12);
+        // Outside the walls, or in the other subdomain: not found.
+        assert!(
+            matches!(all.locate([0.0, 2.5, 0.0]), Err(LocateError { closest, .. }) if closest.is_infinite())
+        );
+        assert!(matrix.locate(CENTRE).is_err());
+        assert!(particle.locate(CENTRE).is_ok());
+    }
+
+    #[test]
+    fn errors_are_typed() {
+        let mesh = base();
+        let (m, p) = (
+            space(mesh, Subdomain::Matrix, true),
+            space(mesh, Subdomain::Particle, true),
+        );
+        assert!(matches!(
+            TransferPlan::p1(mesh, &m, mesh, &p, &TransferOptions::default()),
+            Err(TransferError::SubdomainMismatch { .. })
+        ));
+        assert!(matches!(
+            transfer_p1(mesh, &m, &[[0.0; 2]; 3], mesh, &m),
+            Err(TransferError::LengthMismatch { expected, found: 3, .. }) if expected == m.num_dofs()
+        ));
+        assert!(matches!(
+            transfer_p2_vector(mesh, &[[0.0; 3]; 3], mesh),
+            Err(TransferError::LengthMismatch { .. })
+        ));
+    }
+
+    #[test]
+    fn projection_onto_the_reference_tetrahedron() {
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-15);
+        assert_eq!(project_to_reference([0.1, 0.2, 0.3]), [0.1, 0.2, 0.3]);
+        assert!(close(
+            project_to_reference([-0.1, 0.2, 0.3]),
+            [0.0, 0.2, 0.3]
+        ));
+        assert!(close(project_to_reference([1.0, 1.0, 1.0]), [1.0 / 3.0; 3]));
+        assert!(close(
+            project_to_reference([2.0, 0.0, -1.0]),
+            [1.0, 0.0, 0.0]
+        ));
+        assert!(close(
+            project_to_reference([0.6, 0.6, -1.0]),
+            [0.5, 0.5, 0.0]
+        ));
+        // The projection is the closest point: no sampled point of the tetrahedron is closer.
+        let mut seed = 12345u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200 {
+            let xi = [0, 1, 2].map(|_| 3.0 * rand() - 1.0);
+            let p = project_to_reference(xi);
+            assert!(p.iter().all(|&v| v >= 0.0) && p.iter().sum::<f64>() <= 1.0 + 1e-15);
+            let d = norm(sub(xi, p));
+            for _ in 0..50 {
+                let mut q = [rand(), rand(), rand()];
+                if q.iter().sum::<f64>() > 1.0 {
+                    q = q.map(|v| v / 3.0);
+                }
+                assert!(norm(sub(xi, q)) >= d - 1e-14);
+            }
+        }
+    }
 }
