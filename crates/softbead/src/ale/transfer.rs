@@ -1234,3 +1234,65 @@ mod tests {
         }
     }
 }
+
+/// Timing at the default mesh sizes (run with `--ignored --nocapture`).
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::ale::remesh::fixtures::{space, sphere_mesh};
+    use crate::ale::remesh::{mesh_health, remesh};
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::mesher::MeshSizes;
+    use std::time::Instant;
+
+    #[test]
+    #[ignore = "timing only: prints the cost of remesh and transfer at the default sizes"]
+    fn remesh_and_transfer_at_default_sizes() {
+        let sizes = MeshSizes::default();
+        let start = Instant::now();
+        let old = sphere_mesh(sizes.at_particle, &sizes);
+        println!(
+            "mesh: {} cells, {:.2} s",
+            old.num_cells(),
+            start.elapsed().as_secs_f64()
+        );
+        let start = Instant::now();
+        let health = mesh_health(&old);
+        println!(
+            "health: {:.1} ms, {health:?}",
+            start.elapsed().as_secs_f64() * 1e3
+        );
+        let start = Instant::now();
+        // Other far-field sizes: gmsh would reproduce the same mesh for the same sizes.
+        let other = MeshSizes {
+            far: 0.5,
+            grading_distance: 1.5,
+            ..sizes
+        };
+        let new = remesh(&old, &Gmsh::default(), &other, 0.05).unwrap();
+        println!(
+            "remesh: {} cells, {:.2} s",
+            new.num_cells(),
+            start.elapsed().as_secs_f64()
+        );
+        for s in Subdomain::ALL {
+            let (os, ns) = (space(&old, s, true), space(&new, s, true));
+            let start = Instant::now();
+            let plan = TransferPlan::p1(&old, &os, &new, &ns, &TransferOptions::default()).unwrap();
+            println!(
+                "P1 {s:?}: {} dofs, {:.1} ms, {:?}",
+                ns.num_dofs(),
+                start.elapsed().as_secs_f64() * 1e3,
+                plan.report()
+            );
+        }
+        let start = Instant::now();
+        let plan = TransferPlan::p2(&old, &new, &TransferOptions::default()).unwrap();
+        println!(
+            "P2: {} nodes, {:.1} ms, {:?}",
+            new.num_nodes(),
+            start.elapsed().as_secs_f64() * 1e3,
+            plan.report()
+        );
+    }
+}
