@@ -1,0 +1,692 @@
+//! Remeshing the box around the current particle surface.
+//!
+//! The ALE motion distorts the cells; when their quality falls below a threshold
+//! ([`needs_remesh`]) the box is meshed again around the particle surface as it is
+//! now. The surface is *kept*: its triangles (the interface faces, flat, over the
+//! surface vertices) are handed to the [`Mesher`] unchanged, and the mesher contract
+//! puts its points first among the new vertices, bit for bit. The P2 geometry is
+//! then rebuilt with straight interior edges (nodes at the midpoints) and every
+//! particle-surface edge node copied from the old mesh: the surface edges are the
+//! same vertex pairs, so the curved (quadratic) surface, its enclosed volume and
+//! every surface node are exactly the old ones, and no geometric information is
+//! lost at a remesh. Only the interior changes; the fields follow by
+//! [`super::transfer`].
+//!
+//! Quality is measured on both levels of the geometry:
+//! - the straight cells' normalised radius ratio `ρ = 3 r_in / r_circ`
+//!   ([`crate::mesh::quality`]; 1 regular, 0 degenerate, < 0 inverted);
+//! - on curved cells, `det J(ξ) / mean_K det J` at the sample points: the points of
+//!   the degree-5 rule the curved cells are assembled with, and the ten nodes. `det J`
+//!   is a cubic in `ξ`, so the rule gives its mean exactly; the ratio is 1 for an
+//!   affine cell and reaches 0 where the curved map folds over.
+
+use crate::fem::element::{p2_ref_gradients, p2_reference_nodes, MapAtPoint, P2_NODES};
+use crate::fem::quadrature::Quadrature;
+use crate::mesh::mesher::{MeshError, MeshSizes, Mesher};
+use crate::mesh::quality::cell_quality;
+use crate::mesh::surface::SurfaceMesh;
+use crate::mesh::{Point, QuadraticMesh, Subdomain, TetMesh, TET_EDGES, TET_FACES};
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+/// Why a remesh failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RemeshError {
+    /// No face of the old mesh separates a particle cell from a matrix cell.
+    #[error("the old mesh has no particle surface (no face between a particle and a matrix cell)")]
+    NoParticleSurface,
+    /// The mesher failed (e.g. the deformed surface came too close to a wall, or
+    /// intersects itself).
+    #[error("meshing around the current particle surface failed: {0}")]
+    Mesher(#[from] MeshError),
+    /// The mesher did not keep the particle surface as given (a broken contract).
+    #[error("the new mesh does not keep the particle surface: {reason}")]
+    SurfaceChanged {
+        /// What differs.
+        reason: String,
+    },
+    /// Some straight cell's radius ratio is below the threshold.
+    #[error("new mesh quality too low: cell {cell} at {centroid:?} has radius ratio {radius_ratio:.4} < {threshold}")]
+    LowQuality {
+        /// The worst radius ratio.
+        radius_ratio: f64,
+        /// The required minimum.
+        threshold: f64,
+        /// The worst cell.
+        cell: usize,
+        /// Its centroid.
+        centroid: Point,
+    },
+    /// A curved cell's Jacobian determinant is not positive at some sample point.
+    #[error("curved cell {cell} at {centroid:?} folds over: min det J / mean det J = {relative_det_j:.4}")]
+    InvertedCurvedCell {
+        /// The cell.
+        cell: usize,
+        /// Its smallest `det J / mean det J`.
+        relative_det_j: f64,
+        /// Its centroid (of the vertices).
+        centroid: Point,
+    },
+}
+
+/// The faces between a particle and a matrix cell, as (particle cell, local face);
+/// their vertex order `TET_FACES[local]` makes the normal point out of the particle.
+fn interface_faces(mesh: &TetMesh) -> Vec<(u32, u8)> {
+    let mut open: HashMap<[u32; 3], (u32, u8)> = HashMap::with_capacity(2 * mesh.num_cells());
+    let mut out = Vec::new();
+    for (c, cell) in mesh.cells.iter().enumerate() {
+        for (l, f) in TET_FACES.iter().enumerate() {
+            let mut key = [cell[f[0]], cell[f[1]], cell[f[2]]];
+            key.sort_unstable();
+            match open.remove(&key) {
+                None => {
+                    open.insert(key, (c as u32, l as u8));
+                }
+                Some((other, lo)) => {
+                    let (mine, theirs) =
+                        (mesh.cell_subdomain[c], mesh.cell_subdomain[other as usize]);
+                    if mine != theirs {
+                        out.push(if mine == Subdomain::Particle {
+                            (c as u32, l as u8)
+                        } else {
+                            (other, lo)
+                        });
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Global vertices of a face, outward from the particle.
+fn face_vertices(mesh: &TetMesh, (c, l): (u32, u8)) -> [u32; 3] {
+    let cell = mesh.cells[c as usize];
+    TET_FACES[l as usize].map(|i| cell[i])
+}
+
+/// Local edge index (into [`TET_EDGES`]) of the local vertex pair `(i, j)`.
+fn local_edge(i: usize, j: usize) -> usize {
+    TET_EDGES
+        .iter()
+        .position(|e| (e[0] == i && e[1] == j) || (e[0] == j && e[1] == i))
+        .unwrap_or(0)
+}
+
+/// The three (global vertex pair, geometry node) of a face's edges.
+fn face_edge_nodes(mesh: &QuadraticMesh, (c, l): (u32, u8)) -> [([u32; 2], u32); 3] {
+    let cell = mesh.linear.cells[c as usize];
+    let nodes = &mesh.cell_nodes[c as usize];
+    let f = TET_FACES[l as usize];
+    [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])]
+        .map(|(i, j)| ([cell[i], cell[j]], nodes[4 + local_edge(i, j)]))
+}
+
+/// The current particle surface as flat triangles over the surface vertices,
+/// outward oriented, and the old vertex index of each surface point (increasing,
+/// so a mesh whose surface vertices come first, as the mesher makes them, maps
+/// point `i` to vertex `i`). Empty if the mesh has no particle.
+pub fn particle_surface_mesh(mesh: &QuadraticMesh) -> (SurfaceMesh, Vec<u32>) {
+    let faces = interface_faces(&mesh.linear);
+    surface_from_faces(&mesh.linear, &faces)
+}
+
+fn surface_from_faces(mesh: &TetMesh, faces: &[(u32, u8)]) -> (SurfaceMesh, Vec<u32>) {
+    let mut old_vertex: Vec<u32> = faces.iter().flat_map(|&f| face_vertices(mesh, f)).collect();
+    old_vertex.sort_unstable();
+    old_vertex.dedup();
+    let mut point_of = HashMap::with_capacity(old_vertex.len());
+    for (i, &v) in old_vertex.iter().enumerate() {
+        point_of.insert(v, i as u32);
+    }
+    let triangles = faces
+        .iter()
+        .map(|&f| face_vertices(mesh, f).map(|v| point_of[&v]))
+        .collect();
+    let points = old_vertex
+        .iter()
+        .map(|&v| mesh.vertices[v as usize])
+        .collect();
+    (SurfaceMesh { points, triangles }, old_vertex)
+}
+
+/// Meshes `old.linear.domain` (the box where it is now) again around the
+/// unchanged particle surface of `old`, with sizes `sizes`, and rebuilds the P2
+/// geometry: particle-surface edge nodes copied bit for bit from `old`, all other
+/// edge nodes at their midpoints. New vertex `i < n` (`n` surface points) is old
+/// vertex `particle_surface_mesh(old).1[i]`, at the same position.
+///
+/// Fails if the mesher fails, if some straight cell has radius ratio below
+/// `min_quality`, or if some curved cell's `det J` is not positive at a sample
+/// point (module docs).
+pub fn remesh(
+    old: &QuadraticMesh,
+    mesher: &dyn Mesher,
+    sizes: &MeshSizes,
+    min_quality: f64,
+) -> Result<QuadraticMesh, RemeshError> {
+    let old_faces = interface_faces(&old.linear);
+    if old_faces.is_empty() {
+        return Err(RemeshError::NoParticleSurface);
+    }
+    let (surface, old_vertex) = surface_from_faces(&old.linear, &old_faces);
+    let mut old_edge_node: HashMap<[u32; 2], u32> = HashMap::with_capacity(3 * old_faces.len());
+    for &f in &old_faces {
+        for ([a, b], node) in face_edge_nodes(old, f) {
+            old_edge_node.insert([a.min(b), a.max(b)], node);
+        }
+    }
+    let lin = mesher.mesh(&old.linear.domain, &surface, sizes)?;
+    let changed = |reason: String| RemeshError::SurfaceChanged { reason };
+    let np = surface.num_points();
+    if lin.num_vertices() < np {
+        return Err(changed(format!(
+            "{} vertices, fewer than the {np} surface points",
+            lin.num_vertices()
+        )));
+    }
+    if let Some(i) = (0..np).find(|&i| lin.vertices[i] != surface.points[i]) {
+        return Err(changed(format!(
+            "vertex {i} at {:?} is not surface point {i} at {:?}",
+            lin.vertices[i], surface.points[i]
+        )));
+    }
+    let mut mesh = QuadraticMesh::straight(lin);
+    let new_faces = interface_faces(&mesh.linear);
+    if new_faces.len() != surface.num_triangles() {
+        return Err(changed(format!(
+            "{} interface faces, the surface has {} triangles",
+            new_faces.len(),
+            surface.num_triangles()
+        )));
+    }
+    for &f in &new_faces {
+        for ([a, b], node) in face_edge_nodes(&mesh, f) {
+            if a as usize >= np || b as usize >= np {
+                return Err(changed(format!(
+                    "interface edge ({a}, {b}) has a vertex that is not a surface point"
+                )));
+            }
+            let (oa, ob) = (old_vertex[a as usize], old_vertex[b as usize]);
+            let Some(&old_node) = old_edge_node.get(&[oa.min(ob), oa.max(ob)]) else {
+                return Err(changed(format!(
+                    "interface edge ({a}, {b}) is no edge of the old surface"
+                )));
+            };
+            *mesh.node_mut(node) = old.node(old_node);
+        }
+    }
+    let health = mesh_health(&mesh);
+    // Written so that NaN fails.
+    let good_ratio = health.min_radius_ratio >= min_quality;
+    let positive_det_j = health.min_relative_det_j > 0.0;
+    if let Some(cell) = health.worst_cell {
+        if !good_ratio {
+            return Err(RemeshError::LowQuality {
+                radius_ratio: health.min_radius_ratio,
+                threshold: min_quality,
+                cell,
+                centroid: centroid(&mesh.linear, cell),
+            });
+        }
+    }
+    if let Some(cell) = health.worst_curved_cell {
+        if !positive_det_j {
+            return Err(RemeshError::InvertedCurvedCell {
+                cell,
+                relative_det_j: health.min_relative_det_j,
+                centroid: centroid(&mesh.linear, cell),
+            });
+        }
+    }
+    Ok(mesh)
+}
+
+fn centroid(mesh: &TetMesh, c: usize) -> Point {
+    let p = mesh.cell_points(c);
+    [0, 1, 2].map(|a| 0.25 * (p[0][a] + p[1][a] + p[2][a] + p[3][a]))
+}
+
+/// Quality of the current geometry, for deciding when to remesh.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshHealth {
+    /// Number of cells.
+    pub num_cells: usize,
+    /// Smallest radius ratio of the straight cells (+∞ for an empty mesh; < 0 if a
+    /// cell is inverted).
+    pub min_radius_ratio: f64,
+    /// The cell with the smallest radius ratio.
+    pub worst_cell: Option<usize>,
+    /// Number of curved (non-affine) cells.
+    pub num_curved_cells: usize,
+    /// Smallest `det J / mean det J` over the curved cells' sample points (1 if no
+    /// cell is curved; −∞ for a cell whose mean is not positive).
+    pub min_relative_det_j: f64,
+    /// The curved cell attaining it.
+    pub worst_curved_cell: Option<usize>,
+}
+
+/// `p2_ref_gradients` at the Jacobian sample points: the degree-5 rule (weighted,
+/// for the mean), then the ten nodes.
+struct JacobianSamples {
+    gradients: Vec<[[f64; 3]; P2_NODES]>,
+    weights: Vec<f64>,
+}
+
+impl JacobianSamples {
+    fn new() -> Self {
+        let rule = Quadrature::tetrahedron(5);
+        let gradients = rule
+            .points
+            .iter()
+            .chain(p2_reference_nodes().iter())
+            .map(|&xi| p2_ref_gradients(xi))
+            .collect();
+        JacobianSamples {
+            gradients,
+            weights: rule.weights,
+        }
+    }
+
+    /// `min det J / mean det J` of a cell with nodes `x`.
+    fn relative_det_j(&self, x: &[Point; P2_NODES]) -> f64 {
+        let mut mean = 0.0;
+        let mut total_weight = 0.0;
+        let mut min = f64::INFINITY;
+        for (q, g) in self.gradients.iter().enumerate() {
+            let det = MapAtPoint::new(x, g).det_j;
+            if let Some(w) = self.weights.get(q) {
+                mean += w * det;
+                total_weight += w;
+            }
+            min = min.min(det);
+        }
+        mean /= total_weight;
+        let ratio = min / mean;
+        if mean > 0.0 && !ratio.is_nan() {
+            ratio
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+}
+
+/// The quality of `mesh` (module docs): straight cells' radius ratios and curved
+/// cells' relative Jacobian determinants.
+pub fn mesh_health(mesh: &QuadraticMesh) -> MeshHealth {
+    let samples = JacobianSamples::new();
+    // (value, cell) minima, ties to the lower cell index: deterministic in parallel.
+    type Min = (f64, Option<usize>);
+    let better = |a: Min, b: Min| -> Min {
+        match (a.1, b.1) {
+            (None, _) => b,
+            (_, None) => a,
+            (Some(ca), Some(cb)) => match a.0.total_cmp(&b.0) {
+                std::cmp::Ordering::Less => a,
+                std::cmp::Ordering::Greater => b,
+                std::cmp::Ordering::Equal => {
+                    if ca <= cb {
+                        a
+                    } else {
+                        b
+                    }
+                }
+            },
+        }
+    };
+    let none: (Min, Min, usize) = ((f64::INFINITY, None), (1.0, None), 0);
+    let (ratio, det, num_curved) = (0..mesh.num_cells())
+        .into_par_iter()
+        .map(|c| {
+            let mut rr = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
+            if rr.is_nan() {
+                rr = f64::NEG_INFINITY;
+            }
+            let curved = !mesh.is_affine(c);
+            let det = if curved {
+                (samples.relative_det_j(&mesh.cell_geometry(c)), Some(c))
+            } else {
+                (1.0, None)
+            };
+            ((rr, Some(c)), det, curved as usize)
+        })
+        .reduce(
+            || none,
+            |a, b| (better(a.0, b.0), better(a.1, b.1), a.2 + b.2),
+        );
+    MeshHealth {
+        num_cells: mesh.num_cells(),
+        min_radius_ratio: ratio.0,
+        worst_cell: ratio.1,
+        num_curved_cells: num_curved,
+        min_relative_det_j: det.0,
+        worst_curved_cell: det.1,
+    }
+}
+
+/// The mesh's health if it calls for a remesh: some straight cell's radius ratio,
+/// or some curved cell's `det J / mean det J`, below `threshold` (one threshold for
+/// both: both are 1 for ideal cells and reach 0 at degeneration); `None` if the
+/// mesh is still good.
+pub fn needs_remesh(mesh: &QuadraticMesh, threshold: f64) -> Option<MeshHealth> {
+    let health = mesh_health(mesh);
+    let ok = health.min_radius_ratio >= threshold && health.min_relative_det_j >= threshold;
+    (!ok).then_some(health)
+}
+
+/// Meshes shared by the remesh and transfer tests (built once per test binary).
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::*;
+    use crate::fem::subdomain::SubdomainSpace;
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::BoxDomain;
+    use std::sync::OnceLock;
+
+    /// The box's centre (x, z): translated, as after some ALE steps.
+    pub const CENTRE_XZ: [f64; 2] = [0.7, -0.4];
+
+    /// The particle's centre.
+    pub const CENTRE: Point = [CENTRE_XZ[0], 0.0, CENTRE_XZ[1]];
+
+    /// The box `5 × 4 × 5` about [`CENTRE_XZ`].
+    pub fn domain() -> BoxDomain {
+        BoxDomain {
+            centre_xz: CENTRE_XZ,
+            ..BoxDomain::new(5.0, 4.0, 5.0)
+        }
+    }
+
+    /// The sizes of [`base`].
+    pub fn base_sizes() -> MeshSizes {
+        MeshSizes {
+            at_particle: 0.3,
+            far: 0.8,
+            grading_distance: 1.5,
+        }
+    }
+
+    /// Other sizes (same surface triangles, different volume cells).
+    pub fn other_sizes() -> MeshSizes {
+        MeshSizes {
+            at_particle: 0.22,
+            far: 0.6,
+            grading_distance: 1.0,
+        }
+    }
+
+    /// A unit sphere about [`CENTRE`] with surface edge `edge`, curved P2 geometry.
+    pub fn sphere_mesh(edge: f64, sizes: &MeshSizes) -> QuadraticMesh {
+        let surface = SurfaceMesh::sphere(CENTRE, 1.0, edge).expect("sphere");
+        let lin = Gmsh::default()
+            .mesh(&domain(), &surface, sizes)
+            .expect("gmsh meshes the sphere");
+        QuadraticMesh::curved(lin, |p| {
+            let d = crate::mesh::sub(p, CENTRE);
+            let r = crate::mesh::norm(d);
+            [0, 1, 2].map(|a| CENTRE[a] + d[a] / r)
+        })
+    }
+
+    /// The base mesh: surface edge 0.3.
+    pub fn base() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| sphere_mesh(0.3, &base_sizes()))
+    }
+
+    /// [`base`] remeshed with [`other_sizes`].
+    pub fn remeshed() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| {
+            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01).expect("remesh of the base")
+        })
+    }
+
+    /// A different discretisation of the same sphere: surface edge 0.22.
+    pub fn finer_sphere() -> &'static QuadraticMesh {
+        static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
+        MESH.get_or_init(|| sphere_mesh(0.22, &other_sizes()))
+    }
+
+    /// The P1 space of `subdomain`, with or without periodic identification.
+    pub fn space(mesh: &QuadraticMesh, subdomain: Subdomain, periodic: bool) -> SubdomainSpace {
+        let map = if periodic {
+            PeriodicMap::new(&mesh.linear).expect("periodic faces match")
+        } else {
+            PeriodicMap::none(mesh.num_vertices())
+        };
+        SubdomainSpace::new(mesh, &map, subdomain)
+    }
+
+    /// A smooth shear `x += amplitude · y · w(r)` about [`CENTRE`], `w = 1` for
+    /// `r ≤ inner`, falling smoothly to 0 at `r = outer` (`outer = ∞`: everywhere).
+    pub fn shear(amplitude: f64, inner: f64, outer: f64) -> impl Fn(Point) -> Point {
+        move |p: Point| {
+            let r = crate::mesh::norm(crate::mesh::sub(p, CENTRE));
+            let w = if r <= inner {
+                1.0
+            } else if r >= outer {
+                0.0
+            } else {
+                let t = (r - inner) / (outer - inner);
+                1.0 - t * t * (3.0 - 2.0 * t)
+            };
+            [p[0] + amplitude * p[1] * w, p[1], p[2]]
+        }
+    }
+
+    /// `mesh` with every geometry node mapped by `f`.
+    pub fn mapped(mesh: &QuadraticMesh, f: impl Fn(Point) -> Point) -> QuadraticMesh {
+        let mut m = mesh.clone();
+        for n in 0..m.num_nodes() as u32 {
+            let p = m.node(n);
+            *m.node_mut(n) = f(p);
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::*;
+    use super::*;
+    use crate::analysis::shape::{particle_surface, shape_metrics};
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::structured::box_mesh;
+    use crate::mesh::BoxDomain;
+
+    /// The curved particle surface as six-node triangles (without
+    /// `QuadraticMesh::interface_faces`, which needs the box faces on the box).
+    fn curved_surface(mesh: &QuadraticMesh) -> Vec<[Point; 6]> {
+        interface_faces(&mesh.linear)
+            .into_iter()
+            .map(|f| {
+                let v = face_vertices(&mesh.linear, f).map(|v| mesh.node(v));
+                let e = face_edge_nodes(mesh, f).map(|(_, n)| mesh.node(n));
+                [v[0], v[1], v[2], e[0], e[1], e[2]]
+            })
+            .collect()
+    }
+
+    /// Sorted positions of the particle-surface geometry nodes (vertices and edge nodes).
+    fn surface_nodes(mesh: &QuadraticMesh) -> Vec<Point> {
+        let mut points: Vec<Point> = curved_surface(mesh).into_iter().flatten().collect();
+        points.sort_unstable_by(|a, b| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| x.total_cmp(y))
+                .find(|o| o.is_ne())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        points.dedup();
+        points
+    }
+
+    fn relative(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn surface_mesh_is_the_interface_and_outward() {
+        let mesh = base();
+        let (surface, old_vertex) = particle_surface_mesh(mesh);
+        surface.check_closed_outward().unwrap();
+        assert_eq!(surface.num_triangles(), mesh.interface_faces().len());
+        // The mesher puts the particle's points first: the map is the identity.
+        assert!(old_vertex.iter().enumerate().all(|(i, &v)| v as usize == i));
+        for (p, &v) in surface.points.iter().zip(&old_vertex) {
+            assert_eq!(*p, mesh.linear.vertices[v as usize]);
+        }
+        let empty =
+            QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| {
+                false
+            }));
+        let (s, v) = particle_surface_mesh(&empty);
+        assert!(s.points.is_empty() && s.triangles.is_empty() && v.is_empty());
+    }
+
+    #[test]
+    fn remesh_keeps_the_curved_surface_exactly() {
+        let (old, new) = (base(), remeshed());
+        let (v_old, v_new) = (
+            shape_metrics(&particle_surface(old)).volume,
+            shape_metrics(&particle_surface(new)).volume,
+        );
+        println!(
+            "base {} cells, remeshed {} cells; volume {v_old:.15} → {v_new:.15} (rel {:.2e})",
+            old.num_cells(),
+            new.num_cells(),
+            relative(v_new, v_old)
+        );
+        assert_ne!(old.num_cells(), new.num_cells());
+        assert!(relative(v_new, v_old) < 1e-14);
+        assert_eq!(surface_nodes(old), surface_nodes(new));
+        assert_eq!(new.linear.domain, old.linear.domain);
+        PeriodicMap::new(&new.linear).unwrap();
+        // Interior edge nodes at midpoints: only cells touching the surface are curved.
+        let h = mesh_health(new);
+        println!("remeshed: {h:?}");
+        assert!(h.min_relative_det_j > 0.0 && h.num_curved_cells > 0);
+        let on_surface: std::collections::HashSet<u32> = new
+            .interface_faces()
+            .iter()
+            .flat_map(|f| f.vertices)
+            .collect();
+        for c in 0..new.num_cells() {
+            if !new.is_affine(c) {
+                assert!(
+                    new.linear.cells[c]
+                        .iter()
+                        .filter(|v| on_surface.contains(v))
+                        .count()
+                        >= 2
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn health_of_fresh_and_sheared_meshes() {
+        let fresh = mesh_health(base());
+        println!("base: {fresh:?}");
+        assert!(fresh.min_radius_ratio > 0.05 && fresh.min_relative_det_j > 0.5);
+        assert!(needs_remesh(base(), 0.05).is_none());
+        let sheared = mapped(base(), shear(0.5, 1.1, 1.95));
+        let h = mesh_health(&sheared);
+        println!("sheared: {h:?}");
+        assert!(h.min_radius_ratio < fresh.min_radius_ratio);
+        assert!(needs_remesh(&sheared, 0.9).is_some());
+    }
+
+    #[test]
+    fn remesh_of_a_sheared_particle_keeps_surface_and_volume() {
+        // x += 0.3 y on every node: a sheared ellipsoid (volume-preserving), distorted cells.
+        let before = base();
+        let sheared = mapped(before, shear(0.3, f64::INFINITY, f64::INFINITY));
+        let m0 = shape_metrics(&particle_surface(before));
+        let m1 = shape_metrics(&curved_surface(&sheared));
+        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01).unwrap();
+        let m2 = shape_metrics(&particle_surface(&new));
+        // The same surface triangles, listed in the new mesh's order.
+        assert_eq!(curved_surface(&new).len(), curved_surface(&sheared).len());
+        println!(
+            "sheared: D {:.4}, θ {:.2}°, volume {:.15} (sphere mesh {:.15}), remeshed {:.15}; {:?}",
+            m1.deformation,
+            m1.theta_deg,
+            m1.volume,
+            m0.volume,
+            m2.volume,
+            mesh_health(&new)
+        );
+        assert!(m1.deformation > 0.1);
+        assert!(relative(m1.volume, m0.volume) < 1e-13);
+        assert!(relative(m2.volume, m1.volume) < 1e-14);
+        assert_eq!(surface_nodes(&sheared), surface_nodes(&new));
+        PeriodicMap::new(&new.linear).unwrap();
+    }
+
+    #[test]
+    fn translated_box_is_remeshed_in_place() {
+        let shift = [1.3, 0.0, -0.9];
+        let mut moved = mapped(base(), |p| [p[0] + shift[0], p[1], p[2] + shift[2]]);
+        moved.linear.domain.centre_xz[0] += shift[0];
+        moved.linear.domain.centre_xz[1] += shift[2];
+        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01).unwrap();
+        assert_eq!(new.linear.domain.centre_xz, moved.linear.domain.centre_xz);
+        let (lo, hi) = (new.linear.domain.min(), new.linear.domain.max());
+        assert!(new
+            .linear
+            .vertices
+            .iter()
+            .all(|p| (0..3).all(|a| p[a] >= lo[a] && p[a] <= hi[a])));
+        PeriodicMap::new(&new.linear).unwrap();
+        assert_eq!(surface_nodes(&moved), surface_nodes(&new));
+    }
+
+    #[test]
+    fn failures_are_typed() {
+        let empty =
+            QuadraticMesh::straight(box_mesh(BoxDomain::new(1.0, 1.0, 1.0), [2, 2, 2], |_| {
+                false
+            }));
+        assert!(matches!(
+            remesh(&empty, &Gmsh::default(), &base_sizes(), 0.1),
+            Err(RemeshError::NoParticleSurface)
+        ));
+        match remesh(base(), &Gmsh::default(), &base_sizes(), 0.99) {
+            Err(RemeshError::LowQuality {
+                radius_ratio,
+                threshold,
+                ..
+            }) => assert!(radius_ratio < threshold),
+            other => panic!("expected LowQuality, got {other:?}"),
+        }
+        // Pull one surface edge node far inwards: the curved cells on that edge fold.
+        let mut bent = base().clone();
+        let face = bent.interface_faces()[0];
+        let node = bent.face_nodes(&face)[3];
+        let [a, b] = [face.vertices[0], face.vertices[1]].map(|v| bent.node(v));
+        let length = crate::mesh::norm(crate::mesh::sub(a, b));
+        let p = bent.node(node);
+        let d = crate::mesh::sub(p, CENTRE);
+        let r = crate::mesh::norm(d);
+        *bent.node_mut(node) = [0, 1, 2].map(|k| p[k] - 0.7 * length * d[k] / r);
+        let h = mesh_health(&bent);
+        println!("bent: {h:?}");
+        assert!(h.min_relative_det_j < 0.0);
+        assert!(needs_remesh(&bent, 0.01).is_some());
+        assert!(matches!(
+            remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
+            Err(RemeshError::InvertedCurvedCell { .. })
+        ));
+        // The mesher's own errors pass through: a wall too close.
+        let mut tight = base().clone();
+        tight.linear.domain.height = 2.05;
+        assert!(matches!(
+            remesh(&tight, &Gmsh::default(), &base_sizes(), 0.01),
+            Err(RemeshError::Mesher(_))
+        ));
+    }
+}
