@@ -4,6 +4,10 @@
 //! computation failed, 2 bad input.
 
 mod bench;
+// Not yet used by a subcommand: `run`, `resume` and `sweep` will call
+// `config::resolve` and save `Config::to_toml_string` in the run directory.
+#[allow(dead_code, unused_imports)]
+mod config;
 mod resources;
 mod verify;
 
