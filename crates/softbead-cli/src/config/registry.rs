@@ -588,7 +588,7 @@ pub fn config_reference_markdown() -> String {
         ));
     }
     md.push_str("\n## Requirements of each matrix model\n\n");
-    md.push_str("| `matrix.model` | key | must be | because |\n");
+    md.push_str("| when `matrix.model` is | key | must be | because |\n");
     md.push_str("| --- | --- | --- | --- |\n");
     for r in MODEL_RULES {
         let req = match r.requirement {

@@ -131,7 +131,7 @@ impl Default for MatrixConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
-    /// Total strain to simulate, γ̇t (in strain units); default 10.0; in (0, 1e4].
+    /// Total strain to simulate, γ̇t (in strain units); default 10.0; in (0, 10000].
     pub strain: f64,
     /// Time step (in strain units); default 0.02; in (0, 0.5], and < run.strain.
     pub dt: f64,
