@@ -162,42 +162,53 @@ fn caret_snippet(line_text: &str, line: usize, column: usize) -> Option<String> 
     ))
 }
 
-/// Lines of the keys in a parsed document, for messages.
-struct KeyLines<'a> {
-    text: &'a str,
-    doc: Option<toml::Spanned<toml::de::DeTable<'a>>>,
+/// Lines of the sections and keys of a parsed document, for messages,
+/// indexed once so that files with many entries stay fast.
+struct KeyLines {
+    sections: BTreeMap<String, (usize, BTreeMap<String, usize>)>,
 }
 
-impl<'a> KeyLines<'a> {
-    fn new(text: &'a str) -> Self {
-        Self {
-            text,
-            doc: toml::de::DeTable::parse(text).ok(),
+impl KeyLines {
+    fn new(text: &str) -> Self {
+        let mut sections = BTreeMap::new();
+        if let Ok(doc) = toml::de::DeTable::parse(text) {
+            let line_starts: Vec<usize> = std::iter::once(0)
+                .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect();
+            let line_of = |offset: usize| line_starts.partition_point(|&s| s <= offset);
+            for (sec_key, sec_value) in doc.get_ref() {
+                let keys = sec_value
+                    .get_ref()
+                    .as_table()
+                    .map(|t| {
+                        t.iter()
+                            .map(|(k, _)| (k.get_ref().to_string(), line_of(k.span().start)))
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                sections.insert(
+                    sec_key.get_ref().to_string(),
+                    (line_of(sec_key.span().start), keys),
+                );
+            }
         }
+        Self { sections }
     }
 
     /// The line of `section` (and of `key` within it, if given).
     fn line(&self, section: &str, key: Option<&str>) -> Option<usize> {
-        let doc = self.doc.as_ref()?;
-        let (sec_key, sec_value) = doc
-            .get_ref()
-            .iter()
-            .find(|(k, _)| k.get_ref().as_ref() == section)?;
-        let span = match (key, sec_value.get_ref().as_table()) {
-            (Some(key), Some(table)) => table
-                .iter()
-                .find(|(k, _)| k.get_ref().as_ref() == key)
-                .map_or(sec_key.span(), |(k, _)| k.span()),
-            _ => sec_key.span(),
-        };
-        Some(line_column(self.text, span.start).0)
+        let (section_line, keys) = self.sections.get(section)?;
+        Some(
+            key.and_then(|k| keys.get(k).copied())
+                .unwrap_or(*section_line),
+        )
     }
 }
 
 fn collect_file(
     table: &toml::Table,
     source: &str,
-    lines: &KeyLines<'_>,
+    lines: &KeyLines,
     given: &mut BTreeMap<&'static str, Given>,
     issues: &mut Vec<Issue>,
 ) {
