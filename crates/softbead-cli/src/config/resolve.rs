@@ -51,7 +51,10 @@ pub fn resolve(text: &str, source: &str, overrides: &[String]) -> Result<Config,
             Ok(v) => {
                 checked.insert(spec.path, (v, origin));
             }
-            Err(kind) => issues.push(Issue { origin, kind }),
+            Err(kind) => issues.push(Issue {
+                origin,
+                kind: *kind,
+            }),
         }
     }
     check_relations(&checked, &mut issues);
@@ -359,12 +362,15 @@ fn describe_value(v: &Value) -> String {
 
 /// Checks one key's type and own range; returns the normalised value
 /// (integers given for floats become floats, -0.0 becomes 0.0).
-fn check_value(spec: &'static KeySpec, value: Value) -> Result<Value, IssueKind> {
-    let wrong_type = |expected: &str, value: &Value| IssueKind::WrongType {
-        key: spec.path,
-        expected: expected.to_string(),
-        found: describe_value(value),
-        allowed: spec.allowed(),
+/// (The error is boxed: the rule variants of `IssueKind` are large.)
+fn check_value(spec: &'static KeySpec, value: Value) -> Result<Value, Box<IssueKind>> {
+    let wrong_type = |expected: &str, value: &Value| {
+        Box::new(IssueKind::WrongType {
+            key: spec.path,
+            expected: expected.to_string(),
+            found: describe_value(value),
+            allowed: spec.allowed(),
+        })
     };
     match spec.kind {
         Kind::Float { lower, upper } => {
@@ -374,29 +380,29 @@ fn check_value(spec: &'static KeySpec, value: Value) -> Result<Value, IssueKind>
                 ref other => return Err(wrong_type("a number", other)),
             };
             if !x.is_finite() {
-                return Err(IssueKind::NotFinite {
+                return Err(Box::new(IssueKind::NotFinite {
                     key: spec.path,
                     value: format_float(x),
                     allowed: spec.allowed(),
-                });
+                }));
             }
             if !in_interval(x, lower, upper) {
-                return Err(IssueKind::OutOfRange {
+                return Err(Box::new(IssueKind::OutOfRange {
                     key: spec.path,
                     value: render_value(&value),
                     allowed: spec.allowed(),
-                });
+                }));
             }
             // Adding 0.0 turns -0.0 into 0.0 and leaves everything else.
             Ok(Value::Float(x + 0.0))
         }
         Kind::Integer { min, max } => match value {
             Value::Integer(i) if (min..=max).contains(&i) => Ok(Value::Integer(i)),
-            Value::Integer(i) => Err(IssueKind::OutOfRange {
+            Value::Integer(i) => Err(Box::new(IssueKind::OutOfRange {
                 key: spec.path,
                 value: i.to_string(),
                 allowed: spec.allowed(),
-            }),
+            })),
             ref other => Err(wrong_type("an integer", other)),
         },
         Kind::Bool => match value {
@@ -405,12 +411,12 @@ fn check_value(spec: &'static KeySpec, value: Value) -> Result<Value, IssueKind>
         },
         Kind::Choice(choices) => match value {
             Value::String(ref s) if choices.contains(&s.as_str()) => Ok(value),
-            Value::String(ref s) => Err(IssueKind::NotAChoice {
+            Value::String(ref s) => Err(Box::new(IssueKind::NotAChoice {
                 key: spec.path,
                 value: render_value(&value),
                 allowed: spec.allowed(),
                 suggestion: registry::suggest_choice(s, choices),
-            }),
+            })),
             ref other => Err(wrong_type("a string", other)),
         },
     }
