@@ -412,6 +412,12 @@ const CASES: &[Case] = &[
         ],
     },
     Case {
+        name: "--set of a whole section",
+        text: "",
+        sets: &["particle={ capillary = 0.2 }"],
+        expect: &["`particle` is a section", "section.key=value"],
+    },
+    Case {
         name: "--set without '='",
         text: "",
         sets: &["particle.capillary"],
@@ -583,4 +589,29 @@ fn control_characters_are_escaped_in_messages() {
     let e = resolve("", "c.toml", &["run.\u{1b}[31mdt=1".to_string()]).unwrap_err();
     let msg = e.to_string();
     assert!(!msg.contains('\u{1b}'), "{msg:?}");
+}
+
+#[test]
+fn unreadable_files_are_named() {
+    let dir = std::env::temp_dir().join(format!("softbead-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("missing.toml");
+    let msg = config::resolve_file(&missing, &[]).unwrap_err().to_string();
+    assert!(msg.contains("missing.toml"), "{msg}");
+    assert!(msg.contains("cannot read the config file"), "{msg}");
+    // A directory is not a file either.
+    let msg = config::resolve_file(&dir, &[]).unwrap_err().to_string();
+    assert!(msg.contains("cannot read the config file"), "{msg}");
+    // A readable file resolves, with overrides.
+    let file = dir.join("ok.toml");
+    std::fs::write(&file, "[particle]\ncapillary = 0.2\n").unwrap();
+    let c = config::resolve_file(&file, &["run.strain=3".to_string()]).unwrap();
+    assert_eq!((c.particle.capillary, c.run.strain), (0.2, 3.0));
+    std::fs::write(&file, "[particle]\ncapillary = 9\n").unwrap();
+    let msg = config::resolve_file(&file, &[]).unwrap_err().to_string();
+    assert!(
+        msg.starts_with(&format!("{}, line 2:", file.display())),
+        "{msg}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -56,6 +56,8 @@ pub enum IssueKind {
         /// The offending line with a caret under the column, if printable.
         snippet: Option<String>,
     },
+    /// The file could not be read.
+    Unreadable { message: String },
     /// The bytes are not UTF-8.
     NotUtf8 {
         /// Offset of the first invalid byte.
@@ -210,6 +212,9 @@ impl fmt::Display for Issue {
                     write!(f, "\n{s}")?;
                 }
                 Ok(())
+            }
+            IssueKind::Unreadable { message } => {
+                write!(f, "{o}: cannot read the config file: {message}")
             }
             IssueKind::NotUtf8 {
                 byte_offset,

@@ -6,7 +6,8 @@
 //! optional and takes its default when missing. Units: lengths in particle
 //! radii R, time in strain units γ̇t, stresses in η_m γ̇.
 //!
-//! - [`resolve`] / [`resolve_bytes`]: text (or file bytes) plus
+//! - [`resolve`] / [`resolve_bytes`] / [`resolve_file`]: text (or file
+//!   bytes, or a path) plus
 //!   `--set section.key=value` overrides → a validated [`Config`], or a
 //!   [`ConfigError`] listing every problem (file and line or `--set`, key,
 //!   value, allowed range). Nothing here panics on any input.
@@ -26,7 +27,7 @@ mod schema;
 
 pub use error::{ConfigError, Issue, IssueKind, Origin};
 pub use registry::config_reference_markdown;
-pub use resolve::{parse_override_value, resolve, resolve_bytes, BUILT_IN_SOURCE};
+pub use resolve::{parse_override_value, resolve, resolve_bytes, resolve_file, BUILT_IN_SOURCE};
 pub use schema::{
     Config, DomainConfig, MatrixConfig, MatrixModel, MeshConfig, ParticleConfig, RunConfig,
     SolverConfig, StokesMethod,

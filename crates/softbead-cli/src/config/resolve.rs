@@ -94,6 +94,24 @@ pub fn resolve_bytes(
     }
 }
 
+/// Reads the config file at `path` and resolves it like [`resolve_bytes`];
+/// a file that cannot be read is a [`ConfigError`] naming it.
+pub fn resolve_file(path: &std::path::Path, overrides: &[String]) -> Result<Config, ConfigError> {
+    let source = path.display().to_string();
+    match std::fs::read(path) {
+        Ok(bytes) => resolve_bytes(&bytes, &source, overrides),
+        Err(e) => Err(ConfigError::new(vec![Issue {
+            origin: Origin::File {
+                name: source,
+                line: None,
+            },
+            kind: IssueKind::Unreadable {
+                message: e.to_string(),
+            },
+        }])),
+    }
+}
+
 /// 1-based line and column (in characters) of byte `offset` in `text`.
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let mut offset = offset.min(text.len());
@@ -302,6 +320,15 @@ fn collect_overrides(
                 origin,
                 kind: IssueKind::MalformedSet {
                     reason: "no key before `=`".to_string(),
+                },
+            });
+            continue;
+        }
+        if SECTIONS.contains(&key) {
+            issues.push(Issue {
+                origin,
+                kind: IssueKind::MalformedSet {
+                    reason: format!("`{key}` is a section; set one key at a time"),
                 },
             });
             continue;
