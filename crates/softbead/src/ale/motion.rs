@@ -46,8 +46,14 @@ pub struct MeshVelocity {
 }
 
 impl MeshMotion {
-    /// Sets up the motion on `mesh` (call after every remesh).
-    pub fn new(mesh: &QuadraticMesh, periodic: &PeriodicMap) -> Result<Self, DirectError> {
+    /// Sets up the motion on `mesh` (call after every remesh); the extension's
+    /// stiffness uses the vertex positions `reference` (those of the last remesh,
+    /// so a restarted run rebuilds the same operator).
+    pub fn new(
+        mesh: &QuadraticMesh,
+        periodic: &PeriodicMap,
+        reference: &[Point],
+    ) -> Result<Self, DirectError> {
         let lin = &mesh.linear;
         let nv = lin.num_vertices();
         let mut prescribed = vec![false; nv];
@@ -111,7 +117,7 @@ impl MeshMotion {
             let coupling_sink = SharedSink::new(Some(&mut coupling), None);
             colouring.for_each(|c| {
                 // Element stiffness k·|K|·∇φi·∇φj with k = 1/|K|: small cells are stiffer.
-                let (_, grads) = p1_gradients(lin.cell_points(c));
+                let (_, grads) = p1_gradients(lin.cells[c].map(|v| reference[v as usize]));
                 let cell = lin.cells[c];
                 for i in 0..4 {
                     let ii = unknown_of_vertex[cell[i] as usize];

@@ -108,7 +108,7 @@ pub fn run(
     let t = Instant::now();
     let mut solver = StokesSolver::new(&space, kind, tolerance);
     let mut x = vec![0.0; space.num_unknowns()];
-    let stats = solver.solve(&space, &a, &b, &mut x)?;
+    let stats = solver.solve(&space, &a, &b, &mut x, true)?;
     let solve_s = t.elapsed().as_secs_f64();
 
     let fields = space.unpack(&x, couette);

@@ -38,7 +38,9 @@ fn integrate<F>(mesh: &QuadraticMesh, tab: &Tabulation, f: F) -> f64
 where
     F: Fn(usize, Point, f64, &[f64; P2_NODES], &[[f64; 3]; P2_NODES], &[f64; 4]) -> f64 + Sync,
 {
-    (0..mesh.num_cells())
+    // Per-cell values in parallel, summed in cell order: the result does not
+    // depend on the thread count (restarts continue bit for bit).
+    let per_cell: Vec<f64> = (0..mesh.num_cells())
         .into_par_iter()
         .with_min_len(256)
         .map(|c| {
@@ -62,7 +64,8 @@ where
             }
             s
         })
-        .sum()
+        .collect();
+    per_cell.iter().sum()
 }
 
 fn default_tabulation() -> Tabulation {

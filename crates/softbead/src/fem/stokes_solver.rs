@@ -107,13 +107,17 @@ impl StokesSolver {
         self.kind
     }
 
-    /// Solves `A x = b` for the saddle-point matrix `a` of `space`.
+    /// Solves `A x = b` for the saddle-point matrix `a` of `space`; with
+    /// `refactorise` the factorisation is renewed whatever the reuse would give
+    /// (time loops do so at fixed steps, so that a restart repeats the same
+    /// sequence of factorisations).
     pub fn solve(
         &mut self,
         space: &StokesSpace,
         a: &CsrMatrix,
         b: &[f64],
         x: &mut [f64],
+        refactorise: bool,
     ) -> Result<StokesSolveStats, StokesSolveError> {
         let mut stats = StokesSolveStats::default();
         let t = Instant::now();
@@ -128,7 +132,7 @@ impl StokesSolver {
         }
         stats.analysis_s = t.elapsed().as_secs_f64();
         let solver = self.direct.as_mut().expect("analysed above");
-        if self.factorised {
+        if self.factorised && !refactorise {
             let t = Instant::now();
             solver.tolerance = self.tolerance;
             solver.max_refinements = self.max_reuse_iterations;
@@ -186,6 +190,6 @@ pub fn solve_stokes(
     );
     let mut solver = StokesSolver::new(space, kind, tolerance);
     let mut x = vec![0.0; space.num_unknowns()];
-    let stats = solver.solve(space, &a, &b, &mut x)?;
+    let stats = solver.solve(space, &a, &b, &mut x, true)?;
     Ok((space.unpack(&x, boundary), stats))
 }

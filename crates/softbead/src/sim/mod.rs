@@ -26,7 +26,7 @@ pub use step::{Simulation, SimulationError, StepReport};
 
 use crate::fem::stokes_solver::StokesSolverKind;
 use crate::mesh::mesher::MeshSizes;
-use crate::mesh::QuadraticMesh;
+use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::tensor::{Mat3, Sym3};
 
 /// The suspending liquid.
@@ -65,6 +65,9 @@ pub struct Parameters {
     pub stokes_solver: StokesSolverKind,
     /// Relative residual of the Stokes solves.
     pub rtol: f64,
+    /// Steps between forced Stokes refactorisations (checkpoints fall on multiples
+    /// of it, so a restart repeats the same factorisations).
+    pub refactor_every: u64,
 }
 
 impl Parameters {
@@ -104,6 +107,7 @@ impl Default for Parameters {
             min_quality: 0.05,
             stokes_solver: StokesSolverKind::Auto,
             rtol: 1e-9,
+            refactor_every: 25,
         }
     }
 }
@@ -125,4 +129,6 @@ pub struct State {
     pub num_remeshes: u64,
     /// Particle volume at `t = 0`.
     pub initial_volume: f64,
+    /// Vertex positions at the last remesh (the mesh-motion operator's geometry).
+    pub reference_vertices: Vec<Point>,
 }

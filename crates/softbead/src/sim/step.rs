@@ -3,7 +3,7 @@
 
 use super::{Parameters, State};
 use crate::ale::motion::{advance_mesh, MeshMotion};
-use crate::analysis::shape::{particle_surface, shape_metrics, ShapeMetrics};
+use crate::analysis::shape::{shape_metrics, ShapeMetrics};
 use crate::fem::element::P2_NODES;
 use crate::fem::functionals::volume;
 use crate::fem::projection::{p2_gradient, p2_value, Projector};
@@ -39,6 +39,12 @@ pub enum SimulationError {
     /// An auxiliary linear solve (projection, transport, mesh motion) failed.
     #[error("linear solve failed: {0}")]
     Linear(#[from] DirectError),
+    /// Remeshing failed.
+    #[error("remeshing failed: {0}")]
+    Remesh(#[from] crate::ale::remesh::RemeshError),
+    /// Field transfer onto a new mesh failed.
+    #[error("field transfer failed: {0}")]
+    Transfer(#[from] crate::ale::transfer::TransferError),
     /// A field became non-finite or lost positive definiteness.
     #[error("{what} at step {step} (strain {strain:.4})")]
     Breakdown {
@@ -85,6 +91,8 @@ pub struct StepReport {
 
 /// Fixed data of one mesh, rebuilt after remeshing.
 struct MeshData {
+    periodic: PeriodicMap,
+    interface: Vec<crate::mesh::TaggedFace>,
     stokes: StokesSpace,
     particle: SubdomainSpace,
     matrix: CsrMatrix,
@@ -135,6 +143,7 @@ impl Simulation {
         let initial_volume = volume(&mesh, |c| {
             mesh.linear.cell_subdomain[c] == Subdomain::Particle
         });
+        let mesh_vertices = mesh.linear.vertices.clone();
         let state = State {
             mesh,
             left_cauchy_green: Vec::new(),
@@ -143,6 +152,7 @@ impl Simulation {
             strain: 0.0,
             num_remeshes: 0,
             initial_volume,
+            reference_vertices: mesh_vertices,
         };
         let mut sim = Self::from_state(params, state)?;
         let n = sim.data.particle.num_dofs();
@@ -153,7 +163,7 @@ impl Simulation {
 
     /// Rebuilds the derived data of a saved state.
     pub fn from_state(params: Parameters, state: State) -> Result<Self, SimulationError> {
-        let data = MeshData::new(&params, &state.mesh)?;
+        let data = MeshData::new(&params, &state.mesh, &state.reference_vertices)?;
         Ok(Simulation {
             params,
             state,
@@ -186,7 +196,14 @@ impl Simulation {
 
     /// Shape metrics of the current particle surface.
     pub fn shape(&self) -> ShapeMetrics {
-        shape_metrics(&particle_surface(&self.state.mesh))
+        let mesh = &self.state.mesh;
+        let triangles: Vec<_> = self
+            .data
+            .interface
+            .iter()
+            .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
+            .collect();
+        shape_metrics(&triangles)
     }
 
     /// The particle's extra stress `G_p (B − I)` at each particle dof.
@@ -267,9 +284,10 @@ impl Simulation {
         self.times.assembly += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let mut x = vec![0.0; rhs.len()];
+        let refactorise = self.state.step % p.refactor_every.max(1) == 0;
         let stokes = data
             .solver
-            .solve(&data.stokes, &data.matrix, &rhs, &mut x)?;
+            .solve(&data.stokes, &data.matrix, &rhs, &mut x, refactorise)?;
         let fields = data.stokes.unpack(&x, boundary);
         self.times.stokes_solve += t.elapsed().as_secs_f64();
         if !x.iter().all(|v| v.is_finite()) {
@@ -346,12 +364,130 @@ impl Simulation {
         }
         let shape = self.shape();
         self.times.diagnostics += t.elapsed().as_secs_f64();
+        let remeshed = self.remesh_if_needed()?;
         Ok(StepReport {
             shape,
             stokes,
             min_eig_b,
-            remeshed: false,
+            remeshed,
         })
+    }
+
+    /// Rebuilds the mesh around the current particle surface when the quality
+    /// has dropped below `remesh_quality`, transferring `B` and `G`.
+    pub fn remesh_if_needed(&mut self) -> Result<bool, SimulationError> {
+        if crate::ale::remesh::needs_remesh(&self.state.mesh, self.params.remesh_quality).is_none()
+        {
+            return Ok(false);
+        }
+        self.remesh()?;
+        Ok(true)
+    }
+
+    /// Rebuilds the mesh around the current particle surface (kept exactly) and
+    /// transfers the particle fields by interpolation.
+    pub fn remesh(&mut self) -> Result<(), SimulationError> {
+        use crate::ale::transfer::{TransferOptions, TransferPlan};
+        let t = Instant::now();
+        let new_mesh = crate::ale::remesh::remesh(
+            &self.state.mesh,
+            &Gmsh::default(),
+            &self.params.mesh,
+            self.params.min_quality,
+        )?;
+        let new_periodic = PeriodicMap::new(&new_mesh.linear)?;
+        let new_particle = SubdomainSpace::new(&new_mesh, &new_periodic, Subdomain::Particle);
+        let plan = TransferPlan::p1(
+            &self.state.mesh,
+            &self.data.particle,
+            &new_mesh,
+            &new_particle,
+            &TransferOptions::default(),
+        )?;
+        let b = plan.apply(&self.state.left_cauchy_green)?;
+        let g_flat: Vec<[f64; 9]> = self
+            .state
+            .velocity_gradient
+            .iter()
+            .map(|m| std::array::from_fn(|k| m[k / 3][k % 3]))
+            .collect();
+        let g = plan.apply(&g_flat)?;
+        self.state.velocity_gradient = g
+            .iter()
+            .map(|v| std::array::from_fn(|i| std::array::from_fn(|j| v[3 * i + j])))
+            .collect();
+        self.state.left_cauchy_green = b;
+        self.state.reference_vertices = new_mesh.linear.vertices.clone();
+        self.state.mesh = new_mesh;
+        self.state.num_remeshes += 1;
+        self.data = MeshData::new(
+            &self.params,
+            &self.state.mesh,
+            &self.state.reference_vertices,
+        )?;
+        self.fields = None;
+        self.times.remesh += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Velocity at every geometry node (from the last step; zero before it).
+    pub fn node_velocity(&self) -> Vec<Point> {
+        let n = self.state.mesh.num_nodes();
+        match &self.fields {
+            Some(f) => (0..n)
+                .map(|k| f.velocity[self.data.stokes.node_dof[k] as usize])
+                .collect(),
+            None => vec![[0.0; 3]; n],
+        }
+    }
+
+    /// Pressure at geometry node `node` seen from `subdomain` (P1: edge nodes take
+    /// the mean of their end vertices); zero before the first step.
+    pub fn node_pressure(&self, node: u32, subdomain: Subdomain) -> f64 {
+        let Some(f) = &self.fields else { return 0.0 };
+        let mesh = &self.state.mesh;
+        let nv = mesh.num_vertices();
+        let at = |v: u32| -> f64 {
+            let key = (self.data.periodic.master_vertex(v), subdomain);
+            match self.data.stokes.pressure_keys.binary_search(&key) {
+                Ok(d) => f.pressure[d],
+                Err(_) => 0.0,
+            }
+        };
+        if (node as usize) < nv {
+            at(node)
+        } else {
+            let [a, b] = mesh.edges[node as usize - nv];
+            0.5 * (at(a) + at(b))
+        }
+    }
+
+    /// A particle P1 field (one value per particle dof) at geometry node `node`
+    /// (edge nodes: mean of the end vertices); `None` off the particle.
+    pub fn particle_node_value<const N: usize>(
+        &self,
+        values: &[[f64; N]],
+        node: u32,
+    ) -> Option<[f64; N]> {
+        let mesh = &self.state.mesh;
+        let nv = mesh.num_vertices();
+        let space = &self.data.particle;
+        let at = |v: u32| -> Option<[f64; N]> {
+            let d = space.dof_of_vertex[v as usize];
+            (d != u32::MAX).then(|| values[d as usize])
+        };
+        if (node as usize) < nv {
+            at(node)
+        } else {
+            let [a, b] = mesh.edges[node as usize - nv];
+            let (va, vb) = (at(a)?, at(b)?);
+            Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
+        }
+    }
+
+    /// Stokes factorisations so far on the current mesh.
+    pub fn num_factorisations(&self) -> usize {
+        self.data.solver.num_factorisations
     }
 
     fn breakdown(&self, what: &str) -> SimulationError {
@@ -364,7 +500,11 @@ impl Simulation {
 }
 
 impl MeshData {
-    fn new(params: &Parameters, mesh: &QuadraticMesh) -> Result<Self, SimulationError> {
+    fn new(
+        params: &Parameters,
+        mesh: &QuadraticMesh,
+        reference: &[Point],
+    ) -> Result<Self, SimulationError> {
         let periodic = PeriodicMap::new(&mesh.linear)?;
         let half = 0.5 * params.height();
         let tol = mesh.linear.domain.tolerance();
@@ -375,9 +515,12 @@ impl MeshData {
         let solver = StokesSolver::new(&stokes, params.stokes_solver, params.rtol);
         let projector = Projector::new(&particle)?;
         let transport = Transport::new(&particle)?;
-        let motion = MeshMotion::new(mesh, &periodic)?;
+        let motion = MeshMotion::new(mesh, &periodic, reference)?;
         let viscosity = vec![1.0; mesh.num_cells()];
+        let interface = mesh.interface_faces();
         Ok(MeshData {
+            periodic,
+            interface,
             stokes,
             particle,
             matrix,
