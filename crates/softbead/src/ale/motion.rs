@@ -5,9 +5,15 @@
 //!   planes, so sliding along them is free), which keeps the particle in the middle
 //!   of the periodic box while the flow carries it.
 //! - Particle-surface nodes (vertices and curved edge nodes) move with
-//!   `U + ((u − U)·n) n`: the material's normal velocity (kinematic condition)
-//!   and no tangential slip relative to the box, so they do not wind round the
-//!   tank-treading particle.
+//!   `U + v_n n̂`: the material's normal velocity (kinematic condition) and no
+//!   tangential slip relative to the box, so they do not wind round the
+//!   tank-treading particle. `v_n` is the L2 projection of `(u − U)·n` onto the P2
+//!   functions of the surface, `∫_S v_n ψ = ∫_S (u − U)·n ψ`, with the exact normal
+//!   `n` of the curved surface at the quadrature points, and `n̂` is the
+//!   area-averaged nodal normal. The volume rate `∮ u_m·n` then equals
+//!   `∮ u·n = ∫ ∇·u = 0` up to `1 − n̂·n = O(h⁴)`; evaluating `u·n` at the nodes
+//!   with `n̂` instead would leak the large tangential (tank-treading) velocity
+//!   into the normal motion at first order in the normal's error.
 //! - Interior vertices follow the harmonic extension of the surface vertices'
 //!   displacement relative to the box: `∇·(k ∇d) = 0` with `k = 1/|K|` (small cells
 //!   are stiffer and deform less), `d` prescribed on the surface and zero on the box
@@ -16,10 +22,14 @@
 
 use crate::fem::assembly::{Colouring, SharedSink};
 use crate::fem::element::{invert3, p2_triangle, MapAtPoint, BARYCENTRIC_GRAD};
+use crate::fem::quadrature::Quadrature;
 use crate::la::direct::{DirectError, SymmetricDirectSolver};
 use crate::la::{CsrMatrix, SparsityPattern};
-use crate::mesh::{cross, norm, periodic::PeriodicMap, sub, FaceTag, Point, QuadraticMesh};
+use crate::mesh::{cross, dot, norm, periodic::PeriodicMap, sub, FaceTag, Point, QuadraticMesh};
 use std::sync::Arc;
+
+/// Smoothing length of the normal velocity, as a fraction of the mean surface edge.
+const SMOOTHING_FRACTION: f64 = 0.3;
 
 /// Fixed data of the mesh motion on one mesh.
 pub struct MeshMotion {
@@ -30,6 +40,9 @@ pub struct MeshMotion {
     surface_nodes: Vec<u32>,
     /// The six nodes of each surface triangle (outward from the particle).
     surface_faces: Vec<[u32; 6]>,
+    /// P2 mass matrix of the surface (pattern fixed; values per geometry).
+    surface_mass: CsrMatrix,
+    surface_solver: SymmetricDirectSolver,
     /// Stiffness among the unknowns (reference geometry).
     stiffness: CsrMatrix,
     /// Stiffness coupling unknowns (rows) to surface vertices (columns: vertex index).
@@ -74,6 +87,17 @@ impl MeshMotion {
         let mut surface_nodes: Vec<u32> = surface_faces.iter().flatten().copied().collect();
         surface_nodes.sort_unstable();
         surface_nodes.dedup();
+        let slot = |node: u32| surface_nodes.binary_search(&node).expect("surface node") as u32;
+        let mut mass_rows = vec![Vec::new(); surface_nodes.len()];
+        for f in &surface_faces {
+            for &a in f {
+                mass_rows[slot(a) as usize].extend(f.iter().map(|&b| slot(b)));
+            }
+        }
+        let mass_pattern = Arc::new(SparsityPattern::from_rows(surface_nodes.len(), mass_rows));
+        let surface_mass = CsrMatrix::zeros(mass_pattern.clone());
+        let surface_solver =
+            SymmetricDirectSolver::analyse(mass_pattern, vec![1; surface_nodes.len()])?;
         // Unknowns: free master vertices (box faces are prescribed, so periodic
         // images never carry unknowns).
         let mut unknown_of_vertex = vec![u32::MAX; nv];
@@ -145,6 +169,8 @@ impl MeshMotion {
             unknown_of_vertex,
             surface_nodes,
             surface_faces,
+            surface_mass,
+            surface_solver,
             stiffness,
             coupling,
             solver,
@@ -194,7 +220,7 @@ impl MeshMotion {
     /// Mesh velocity from the fluid velocity at the geometry nodes
     /// (`fluid(node)`) and the particle's mean velocity `mean_velocity`.
     pub fn velocity(
-        &self,
+        &mut self,
         mesh: &QuadraticMesh,
         fluid: impl Fn(u32) -> Point,
         mean_velocity: Point,
@@ -203,19 +229,13 @@ impl MeshMotion {
         let nv = mesh.num_vertices();
         let normals = self.surface_normals(mesh);
         let mut nodes = vec![box_velocity; mesh.num_nodes()];
-        // Surface nodes: U + ((u − U)·n) n.
-        for (&node, n) in self.surface_nodes.iter().zip(&normals) {
-            let u = fluid(node);
-            let rel = [
-                u[0] - box_velocity[0],
-                u[1] - box_velocity[1],
-                u[2] - box_velocity[2],
-            ];
-            let un = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2];
+        // Surface nodes: U + v_n n̂ with v_n the L2 projection of (u − U)·n.
+        let normal_speed = self.projected_normal_speed(mesh, &fluid, box_velocity)?;
+        for ((&node, n), vn) in self.surface_nodes.iter().zip(&normals).zip(&normal_speed) {
             nodes[node as usize] = [
-                box_velocity[0] + un * n[0],
-                box_velocity[1] + un * n[1],
-                box_velocity[2] + un * n[2],
+                box_velocity[0] + vn * n[0],
+                box_velocity[1] + vn * n[1],
+                box_velocity[2] + vn * n[2],
             ];
         }
         // Harmonic extension of the surface vertices' relative velocity.
@@ -253,6 +273,87 @@ impl MeshMotion {
             nodes,
             box_velocity,
         })
+    }
+
+    /// `v_n` at the surface nodes: `∫_S (v_n ψ + δ² ∇_s v_n·∇_s ψ) = ∫_S (u − U)·n ψ`
+    /// over the P2 surface functions, with the exact normal of the curved surface.
+    /// The small surface-Helmholtz term (`δ` a fraction of the surface edge length)
+    /// damps node-to-node wrinkles of the free surface mesh; it leaves the volume
+    /// rate (test with `ψ = 1`) and any steady state (`u·n = 0`) unchanged.
+    fn projected_normal_speed(
+        &mut self,
+        mesh: &QuadraticMesh,
+        fluid: &impl Fn(u32) -> Point,
+        box_velocity: Point,
+    ) -> Result<Vec<f64>, DirectError> {
+        let rule = Quadrature::triangle(6);
+        let tab: Vec<_> = rule
+            .points
+            .iter()
+            .map(|p| p2_triangle(p[0], p[1]))
+            .collect();
+        let slot = |node: u32| {
+            self.surface_nodes
+                .binary_search(&node)
+                .expect("surface node")
+        };
+        // Smoothing length: a fraction of the mean surface edge length.
+        let mut edge_sum = 0.0;
+        for f in &self.surface_faces {
+            for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+                edge_sum += norm(sub(mesh.node(f[a]), mesh.node(f[b])));
+            }
+        }
+        let h = edge_sum / (3 * self.surface_faces.len()).max(1) as f64;
+        let smoothing = (SMOOTHING_FRACTION * h).powi(2);
+        self.surface_mass.fill_zero();
+        let mut rhs = vec![0.0; self.surface_nodes.len()];
+        for face in &self.surface_faces {
+            let x = face.map(|n| mesh.node(n));
+            let u = face.map(|n| {
+                let v = fluid(n);
+                [
+                    v[0] - box_velocity[0],
+                    v[1] - box_velocity[1],
+                    v[2] - box_velocity[2],
+                ]
+            });
+            let slots = face.map(slot);
+            for (w, (psi, ds, dt)) in rule.weights.iter().zip(&tab) {
+                let mut xs = [0.0; 3];
+                let mut xt = [0.0; 3];
+                let mut uq = [0.0; 3];
+                for k in 0..6 {
+                    for a in 0..3 {
+                        xs[a] += ds[k] * x[k][a];
+                        xt[a] += dt[k] * x[k][a];
+                        uq[a] += psi[k] * u[k][a];
+                    }
+                }
+                let nda = cross(xs, xt);
+                let area = norm(nda);
+                let un = (uq[0] * nda[0] + uq[1] * nda[1] + uq[2] * nda[2]) / area;
+                // Surface gradients: ∇_s ψ·∇_s φ = (ψ_s, ψ_t) g⁻¹ (φ_s, φ_t)ᵀ.
+                let (g11, g12, g22) = (dot(xs, xs), dot(xs, xt), dot(xt, xt));
+                let det = g11 * g22 - g12 * g12;
+                let (i11, i12, i22) = (g22 / det, -g12 / det, g11 / det);
+                for i in 0..6 {
+                    rhs[slots[i]] += w * area * psi[i] * un;
+                    for j in 0..6 {
+                        let grad = ds[i] * (i11 * ds[j] + i12 * dt[j])
+                            + dt[i] * (i12 * ds[j] + i22 * dt[j]);
+                        let entry = w * area * (psi[i] * psi[j] + smoothing * grad);
+                        self.surface_mass.add(slots[i], slots[j] as u32, entry);
+                    }
+                }
+            }
+        }
+        self.surface_solver.tolerance = 1e-13;
+        self.surface_solver.factorize(&self.surface_mass)?;
+        let mut vn = vec![0.0; rhs.len()];
+        self.surface_solver
+            .solve_into(&self.surface_mass, &rhs, &mut vn)?;
+        Ok(vn)
     }
 }
 

@@ -102,6 +102,16 @@ impl<'a> SharedSink<'a> {
         }
     }
 
+    /// Adds `v` to the matrix value stored at `position` (from the pattern).
+    #[inline]
+    pub fn add_at(&self, position: usize, v: f64) {
+        if let Some((pattern, ptr)) = &self.matrix {
+            assert!(position < pattern.nnz());
+            // SAFETY: see the type's contract.
+            unsafe { *ptr.add(position) += v };
+        }
+    }
+
     /// `b[i] += v`.
     #[inline]
     pub fn add_vector(&self, i: usize, v: f64) {

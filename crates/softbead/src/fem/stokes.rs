@@ -440,27 +440,18 @@ pub fn assemble_stokes(
             }
         }
         let prow: [usize; 4] = std::array::from_fn(|k| nu + pd[k] as usize);
+        // Right-hand side, with the prescribed velocities lifted.
         for i in 0..30 {
-            let r = rows[i];
-            if r == usize::MAX {
+            if rows[i] == usize::MAX {
                 continue;
             }
             let mut lifted = local.f[i];
             for j in 0..30 {
                 if rows[j] == usize::MAX {
                     lifted -= local.a[i][j] * fixed[j];
-                } else if sink.has_matrix() {
-                    sink.add_matrix(r, rows[j] as u32, local.a[i][j]);
                 }
             }
-            sink.add_vector(r, lifted);
-            if sink.has_matrix() {
-                for k in 0..4 {
-                    if Some(prow[k]) != pinned {
-                        sink.add_matrix(r, prow[k] as u32, local.b[k][i]);
-                    }
-                }
-            }
+            sink.add_vector(rows[i], lifted);
         }
         for k in 0..4 {
             if Some(prow[k]) == pinned {
@@ -470,11 +461,50 @@ pub fn assemble_stokes(
             for j in 0..30 {
                 if rows[j] == usize::MAX {
                     lifted -= local.b[k][j] * fixed[j];
-                } else if sink.has_matrix() {
-                    sink.add_matrix(prow[k], rows[j] as u32, local.b[k][j]);
                 }
             }
             sink.add_vector(prow[k], lifted);
+        }
+        if !sink.has_matrix() {
+            return;
+        }
+        // Matrix: the three rows of a velocity node share one column list, and
+        // the three columns of a node are adjacent, so one search per node pair
+        // (and per node–pressure pair) locates nine (three) entries.
+        let pattern = space.pattern.as_ref();
+        let row_ptr = pattern.row_ptr();
+        for i in 0..P2_NODES {
+            let ri = rows[3 * i];
+            if ri == usize::MAX {
+                continue;
+            }
+            for j in 0..P2_NODES {
+                let cj = rows[3 * j];
+                if cj == usize::MAX {
+                    continue;
+                }
+                let offset = pattern.position(ri, cj as u32).expect("in pattern") - row_ptr[ri];
+                for a in 0..3 {
+                    let base = row_ptr[ri + a] + offset;
+                    for b in 0..3 {
+                        sink.add_at(base + b, local.a[3 * i + a][3 * j + b]);
+                    }
+                }
+            }
+            for k in 0..4 {
+                if Some(prow[k]) == pinned {
+                    continue;
+                }
+                let offset =
+                    pattern.position(ri, prow[k] as u32).expect("in pattern") - row_ptr[ri];
+                for a in 0..3 {
+                    sink.add_at(row_ptr[ri + a] + offset, local.b[k][3 * i + a]);
+                }
+                let pos = pattern.position(prow[k], ri as u32).expect("in pattern");
+                for a in 0..3 {
+                    sink.add_at(pos + a, local.b[k][3 * i + a]);
+                }
+            }
         }
     });
     if let Some(p) = pinned {
