@@ -29,7 +29,7 @@ use crate::mesh::{cross, dot, norm, periodic::PeriodicMap, sub, FaceTag, Point, 
 use std::sync::Arc;
 
 /// Smoothing length of the normal velocity, as a fraction of the mean surface edge.
-const SMOOTHING_FRACTION: f64 = 0.3;
+const SMOOTHING_FRACTION: f64 = 0.2;
 
 /// Fixed data of the mesh motion on one mesh.
 pub struct MeshMotion {
