@@ -6,6 +6,7 @@
 //! checks (e.g. one per mesh level plus the observed rate).
 
 pub mod discretisation;
+pub mod particle;
 pub mod stokes;
 
 /// The outcome of one check.
@@ -81,6 +82,7 @@ pub fn groups() -> Vec<Group> {
         Group { name: "quadrature", about: "tetrahedron and triangle rules exact to their degree", run: discretisation::quadrature },
         Group { name: "p2-interpolation", about: "P2 interpolation reproduces quadratics on an irregular mesh", run: discretisation::p2_interpolation },
         Group { name: "couette", about: "Couette flow reproduced to round-off", run: stokes::couette },
+        Group { name: "particle-startup", about: "homogeneous start-up of shear of the particle material: tau_xy = G_p gamma, N1 = G_p gamma^2, N2 = 0", run: particle::homogeneous_startup },
         Group { name: "mms-viscosity-jump", about: "manufactured Stokes solution with a viscosity jump across a conforming sphere: L2 rates", run: stokes::manufactured_viscosity_jump },
     ]
 }

@@ -164,7 +164,8 @@ pub fn couette() -> Vec<Check> {
     out
 }
 
-fn failed(name: &str, e: impl std::fmt::Display) -> Check {
+/// A check that could not be computed.
+pub(crate) fn failed(name: &str, e: impl std::fmt::Display) -> Check {
     Check {
         name: name.into(),
         value: f64::NAN,
