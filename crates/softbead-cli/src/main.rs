@@ -1,14 +1,19 @@
 //! `softbead`: the command-line program.
 //!
-//! Subcommands: `run`, `verify`, `bench`. Exit codes: 0 success, 1 the
-//! computation failed, 2 bad input.
+//! Subcommands: `run`, `resume`, `verify`, `bench`. Exit codes: 0 success,
+//! 1 the computation failed, 2 bad input, 130 a run stopped by SIGINT/SIGTERM
+//! (after writing its checkpoint).
 
 mod bench;
-// Not yet used by a subcommand: `run`, `resume` and `sweep` will call
-// `config::resolve` and save `Config::to_toml_string` in the run directory.
+// Parts of the config layer (the key reference, some accessors) are for
+// `sweep` and the docs, not yet called here.
 #[allow(dead_code, unused_imports)]
 mod config;
+mod plots;
+mod progress;
 mod resources;
+mod run;
+mod rundir;
 mod verify;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +32,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run one case: a config file (or the built-in default) into a run directory.
+    Run(run::RunArgs),
+    /// Continue a run from its last checkpoint (interrupted, failed or finished).
+    Resume(run::ResumeArgs),
     /// Run the verification suite (exactness, convergence rates) and print a table.
     Verify(verify::VerifyArgs),
     /// Benchmarks timed against reference codes.
@@ -53,6 +62,8 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Resume(args) => run::resume(args),
         Command::Verify(args) => verify::run(args),
         Command::Bench(cmd) => bench::run(cmd),
     };

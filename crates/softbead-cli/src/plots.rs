@@ -1,0 +1,146 @@
+//! PNG plots of a run's series against strain: `D.png`, `theta.png`, `yc.png`.
+//!
+//! Text (titles, tick labels, axis names) needs a TrueType font, read once at
+//! run time from `SOFTBEAD_PLOT_FONT` or else Debian's DejaVu Sans
+//! ([`DEFAULT_FONT`], package fonts-dejavu-core). Without a readable font the
+//! plots are drawn all the same, without text. Each file is drawn to a
+//! temporary name and renamed, so a viewer never sees half a picture.
+
+use crate::rundir::SeriesRow;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// The font used when `SOFTBEAD_PLOT_FONT` is not set.
+pub const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+const WIDTH: u32 = 900;
+const HEIGHT: u32 = 560;
+const FAMILY: &str = "sans-serif";
+
+/// Registers the font once; whether plots can carry text.
+fn have_font() -> bool {
+    static HAVE: OnceLock<bool> = OnceLock::new();
+    *HAVE.get_or_init(|| {
+        let path = std::env::var_os("SOFTBEAD_PLOT_FONT")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| DEFAULT_FONT.into());
+        let Ok(bytes) = std::fs::read(path) else {
+            return false;
+        };
+        // plotters keeps fonts for the whole process: leak the bytes once.
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font(FAMILY, FontStyle::Normal, bytes).is_ok()
+    })
+}
+
+/// One plot: a quantity against strain.
+struct Plot<'a> {
+    file: &'a str,
+    title: &'a str,
+    y_desc: &'a str,
+    value: fn(&SeriesRow) -> f64,
+}
+
+const PLOTS: [Plot<'static>; 3] = [
+    Plot {
+        file: "D.png",
+        title: "Deformation D = (L - B)/(L + B)",
+        y_desc: "D",
+        value: |r| r.deformation,
+    },
+    Plot {
+        file: "theta.png",
+        title: "Orientation of the major axis from the flow direction",
+        y_desc: "theta [deg]",
+        value: |r| r.theta_deg,
+    },
+    Plot {
+        file: "yc.png",
+        title: "Height of the particle centre",
+        y_desc: "y_c / H",
+        value: |r| r.y_c_over_h,
+    },
+];
+
+/// Draws the three plots into `dir` from `rows` (nothing to draw for no rows).
+pub fn write_plots(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let text = have_font();
+    for plot in &PLOTS {
+        let points: Vec<(f64, f64)> = rows
+            .iter()
+            .map(|r| (r.strain, (plot.value)(r)))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect();
+        let target = dir.join(plot.file);
+        // The encoder picks the format from the extension: keep `.png` last.
+        let partial = dir.join(format!(".{}.partial.png", plot.file.trim_end_matches(".png")));
+        draw(&partial, plot, &points, text)
+            .map_err(|e| format!("cannot draw {}: {e}", target.display()))?;
+        std::fs::rename(&partial, &target)
+            .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
+    }
+    Ok(())
+}
+
+/// A range around `[lo, hi]` with a margin, never empty.
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    let span = hi - lo;
+    let pad = if span > 1e-12 * hi.abs().max(lo.abs()).max(1e-300) {
+        0.05 * span
+    } else {
+        0.05 * lo.abs().max(1e-6)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn draw(
+    path: &Path,
+    plot: &Plot<'_>,
+    points: &[(f64, f64)],
+    text: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let x_max = points.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-6);
+    let (y_lo, y_hi) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.1), hi.max(p.1))
+        });
+    let (y_lo, y_hi) = if y_lo <= y_hi {
+        padded(y_lo, y_hi)
+    } else {
+        (-1.0, 1.0)
+    };
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(20);
+    if text {
+        builder
+            .caption(plot.title, (FAMILY, 22))
+            .x_label_area_size(45)
+            .y_label_area_size(80);
+    } else {
+        builder.x_label_area_size(8).y_label_area_size(8);
+    }
+    let mut chart = builder.build_cartesian_2d(0.0..x_max, y_lo..y_hi)?;
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc("strain")
+            .y_desc(plot.y_desc)
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17));
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+    mesh.draw()?;
+    chart.draw_series(LineSeries::new(
+        points.iter().copied(),
+        ShapeStyle::from(&BLUE).stroke_width(2),
+    ))?;
+    root.present()?;
+    Ok(())
+}

@@ -1,0 +1,777 @@
+//! `softbead run [CONFIG.toml]` and `softbead resume DIR`: the time loop and
+//! everything it writes into the run directory ([`crate::rundir`]).
+//!
+//! A run takes `N = round(run.strain / run.dt)` steps of `Δt = run.strain / N`
+//! (so the last step lands on `run.strain`), or stops earlier when steady if
+//! `run.stop_when_steady`. After every step it appends a row to `series.csv`;
+//! every `run.output_every` strain units (and at the end) it writes the VTU
+//! fields and redraws the plots; every `run.checkpoint_every` steps (and at
+//! step 0) it writes `checkpoint.json` and a `summary.json` with status
+//! "running".
+//!
+//! **Restarts are exact.** The Stokes factorisation is renewed at the same
+//! steps as the checkpoints (`Parameters::refactor_every =
+//! run.checkpoint_every`), so a run resumed from a checkpoint repeats the
+//! uninterrupted run bit for bit: `resume` cuts `series.csv` back to the
+//! checkpoint's step and computes the later steps again. A finished run is
+//! resumed from its last checkpoint in the same way (e.g. to go on to a larger
+//! `run.strain`).
+//!
+//! **Signals.** On SIGINT or SIGTERM the current step is finished, a
+//! checkpoint of it is written (so no work is lost) and the program exits with
+//! code 130; a second signal stops at once. A checkpoint between the regular
+//! ones continues correctly, but agrees with an uninterrupted run only to the
+//! Stokes solver's tolerance (the factorisation history differs), which the
+//! checkpoint and the summary record as `exact_restart: false`.
+//!
+//! **Steady state**: over the last strain unit, `(max D − min D)/D <
+//! run.steady_tolerance` and `max θ − min θ < 0.1°`.
+
+use crate::config::{self, Config, MatrixModel, StokesMethod, BUILT_IN_SOURCE};
+use crate::plots;
+use crate::progress::{clock, Progress};
+use crate::resources::peak_rss_mb;
+use crate::rundir::{self, Bookkeeping, Outputs, Series, SeriesRow};
+use crate::CliError;
+use clap::Args;
+use serde_json::json;
+use softbead::fem::stokes_solver::StokesSolverKind;
+use softbead::mesh::mesher::MeshSizes;
+use softbead::sim::{Liquid, Parameters, Simulation, SimulationError, StepReport};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Exit code of a run stopped by SIGINT/SIGTERM (after its checkpoint).
+const EXIT_INTERRUPTED: u8 = 130;
+
+/// Largest change of θ over the last strain unit for a steady run (degrees).
+pub const STEADY_THETA_DEG: f64 = 0.1;
+/// The window of the steady test (strain units).
+pub const STEADY_WINDOW: f64 = 1.0;
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// The case (TOML); the built-in default case when omitted.
+    config: Option<PathBuf>,
+    /// Run directory [default: runs/<config stem>, or runs/<stem>-2, -3, … if
+    /// that holds files].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Override a config key, e.g. `--set particle.capillary=0.2` (a TOML value;
+    /// a bare word is a string). Repeatable.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE", allow_hyphen_values = true)]
+    set: Vec<String>,
+    /// Use --out even if it holds files (the files a run writes are replaced;
+    /// others are left alone).
+    #[arg(long)]
+    force: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+pub struct ResumeArgs {
+    /// The run directory.
+    dir: PathBuf,
+    /// Change a `[run]` key that does not alter the computed steps:
+    /// run.strain, run.output_every, run.steady_tolerance, run.stop_when_steady.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE", allow_hyphen_values = true)]
+    set: Vec<String>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// The keys `resume --set` may change.
+const RESUMABLE_KEYS: [&str; 4] = [
+    "run.strain",
+    "run.output_every",
+    "run.steady_tolerance",
+    "run.stop_when_steady",
+];
+
+/// The library's parameters for a resolved config (time step still the
+/// config's; see [`steps_and_dt`]).
+pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
+    let liquid = match config.matrix.model {
+        MatrixModel::Newtonian => Liquid::Newtonian,
+        other => {
+            return Err(CliError::Input(format!(
+                "`matrix.model` = \"{}\": not implemented yet: the Giesekus/Oldroyd-B/UCM matrix \
+                 is a later issue (use \"newtonian\")",
+                other.as_str()
+            )))
+        }
+    };
+    let stokes_solver = match config.solver.stokes {
+        StokesMethod::Auto => StokesSolverKind::Auto,
+        StokesMethod::Direct => StokesSolverKind::Direct,
+        StokesMethod::Iterative => StokesSolverKind::Iterative,
+    };
+    Ok(Parameters {
+        confinement: config.domain.confinement,
+        length_x: config.domain.length_x,
+        length_z: config.domain.length_z,
+        capillary: config.particle.capillary,
+        initial_y: config.particle.initial_y,
+        liquid,
+        dt: config.run.dt,
+        mesh: MeshSizes {
+            at_particle: config.mesh.size_particle,
+            far: config.mesh.size_far,
+            grading_distance: config.mesh.grading_distance,
+        },
+        remesh_quality: config.mesh.remesh_quality,
+        min_quality: config.mesh.min_quality,
+        stokes_solver,
+        rtol: config.solver.rtol,
+        refactor_every: u64::from(config.run.checkpoint_every),
+        ..Parameters::default()
+    })
+}
+
+/// `N = round(strain/dt)` (at least 1) and the step `strain/N` that ends on
+/// `strain` (equal to `dt` whenever `strain` is a whole multiple of it).
+pub fn steps_and_dt(strain: f64, dt: f64) -> (u64, f64) {
+    let n = ((strain / dt).round() as u64).max(1);
+    (n, strain / n as f64)
+}
+
+/// Whether step `s` (of `dt`) is one of the outputs every `output_every`:
+/// the step nearest to `k · output_every` for some `k ≥ 1`.
+fn is_output_step(s: u64, dt: f64, output_every: f64) -> bool {
+    let k = (s as f64 * dt / output_every).round();
+    k >= 1.0 && (k * output_every / dt).round() as u64 == s
+}
+
+/// The steady test over `rows` (ending at the current step), `window` steps
+/// long: `(max D − min D)/|D| < tolerance` and `max θ − min θ < 0.1°`.
+fn is_steady(rows: &[SeriesRow], window: usize, tolerance: f64) -> bool {
+    if rows.len() <= window {
+        return false;
+    }
+    let recent = &rows[rows.len() - 1 - window..];
+    let range = |f: fn(&SeriesRow) -> f64| {
+        recent.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+            - recent.iter().map(f).fold(f64::INFINITY, f64::min)
+    };
+    let d = rows[rows.len() - 1].deformation.abs();
+    let d_range = range(|r| r.deformation);
+    let theta_range = range(|r| r.theta_deg);
+    d > 0.0 && d_range / d < tolerance && theta_range < STEADY_THETA_DEG
+}
+
+/// Steps in the steady test's window.
+fn steady_window_steps(dt: f64) -> usize {
+    ((STEADY_WINDOW / dt).round() as usize).max(1)
+}
+
+fn input(e: config::ConfigError) -> CliError {
+    CliError::Input(e.to_string())
+}
+
+/// Installs the SIGINT/SIGTERM handler: the first signal asks the loop to stop
+/// after the current step, a second one exits at once.
+fn stop_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let handler_flag = Arc::clone(&flag);
+    // Fails only if a handler is already installed (not in this program).
+    let _ = ctrlc::set_handler(move || {
+        if handler_flag.swap(true, Ordering::SeqCst) {
+            eprintln!("softbead: second interrupt, stopping now (the last checkpoint is kept)");
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+        eprintln!(
+            "softbead: interrupt: finishing the current step, then writing a checkpoint \
+             (interrupt again to stop at once)"
+        );
+    });
+    flag
+}
+
+/// `softbead run`.
+pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
+    let config = match &args.config {
+        Some(path) => config::resolve_file(path, &args.set),
+        None => config::resolve("", BUILT_IN_SOURCE, &args.set),
+    }
+    .map_err(input)?;
+    let mut params = parameters(&config)?;
+    let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
+    params.dt = dt;
+    let stem = args
+        .config
+        .as_deref()
+        .and_then(Path::file_stem)
+        .and_then(|s| s.to_str())
+        .unwrap_or("default");
+    let dir = rundir::prepare_new(args.out.as_deref(), stem, args.force)?;
+    rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
+    let progress = Progress::new(args.quiet, 0, total);
+    progress.note(&format!("softbead run: writing to {}", dir.display()));
+    if dt != config.run.dt {
+        progress.note(&format!(
+            "note: run.strain = {} is not a whole number of steps of run.dt = {}; taking {total} \
+             steps of {dt}",
+            config.run.strain, config.run.dt
+        ));
+    }
+    let stop = stop_flag();
+    let started = Instant::now();
+    let sim = match Simulation::new(params.clone()) {
+        Ok(sim) => sim,
+        Err(e) => {
+            progress.finish();
+            let message = format!("setting up the simulation (step 0): {e}");
+            let summary = json!({
+                "status": "failed",
+                "message": message,
+                "softbead_version": env!("CARGO_PKG_VERSION"),
+                "steps": 0,
+                "wall_s": started.elapsed().as_secs_f64(),
+                "peak_rss_mb": peak_rss_mb(),
+            });
+            rundir::write_text(&dir, rundir::SUMMARY_FILE, &pretty(&summary))?;
+            return Err(CliError::Failed(format!("{message} (run directory {})", dir.display())));
+        }
+    };
+    let series = Series::create(&dir)?;
+    let book = Bookkeeping {
+        step: 0,
+        exact_restart: true,
+        fields: Vec::new(),
+        surface: Vec::new(),
+        times: serde_json::Value::Null,
+        wall_s: 0.0,
+        sessions: 0,
+    };
+    let mut driver = Driver::new(dir, config, sim, series, Vec::new(), book, progress, stop, started);
+    driver.setup_s = started.elapsed().as_secs_f64();
+    driver.checkpoint(true)?;
+    driver.run(total)
+}
+
+/// `softbead resume`.
+pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
+    let dir = args.dir;
+    for arg in &args.set {
+        let key = arg.split_once('=').map_or(arg.as_str(), |(k, _)| k).trim();
+        if config::registry::find_path(key).is_some() && !RESUMABLE_KEYS.contains(&key) {
+            return Err(CliError::Input(format!(
+                "--set {arg}: `{key}` cannot be changed when resuming (it would change the steps \
+                 already computed); resume allows {}; start a new run with `softbead run` instead",
+                RESUMABLE_KEYS.join(", ")
+            )));
+        }
+    }
+    let config_path = dir.join(rundir::CONFIG_FILE);
+    if !dir.is_dir() {
+        return Err(CliError::Input(format!(
+            "{}: no such run directory",
+            dir.display()
+        )));
+    }
+    let config = config::resolve_file(&config_path, &args.set).map_err(input)?;
+    let checkpoint = rundir::read_checkpoint(&dir)?;
+    let mut params = parameters(&config)?;
+    params.dt = checkpoint.params.dt;
+    if params != checkpoint.params {
+        return Err(CliError::Input(format!(
+            "{}: the configuration no longer matches the checkpoint's parameters (was the file \
+             edited?); restore it, or start a new run",
+            config_path.display()
+        )));
+    }
+    let dt = params.dt;
+    let total = ((config.run.strain / dt).round() as u64).max(1);
+    let start = checkpoint.progress.step;
+    if total < start {
+        return Err(CliError::Input(format!(
+            "--set run.strain={}: the checkpoint is already at strain {} (step {start}); resume \
+             can only go on",
+            config.run.strain,
+            start as f64 * dt
+        )));
+    }
+    let started = Instant::now();
+    let progress = Progress::new(args.quiet, start, total);
+    progress.note(&format!(
+        "softbead resume: {} from step {start} (strain {}) to step {total} (strain {})",
+        dir.display(),
+        start as f64 * dt,
+        total as f64 * dt
+    ));
+    if !checkpoint.progress.exact_restart {
+        progress.note(
+            "note: this checkpoint was written on an interrupt between the regular ones: the \
+             continuation agrees with an uninterrupted run to the solver tolerance, not bit for bit",
+        );
+    }
+    if !args.set.is_empty() {
+        rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
+    }
+    let (series, rows) = Series::truncate_and_open(&dir, start)?;
+    rundir::remove_outputs_from(&dir, checkpoint.progress.fields.len())?;
+    let stop = stop_flag();
+    let mut sim = Simulation::from_state(params, checkpoint.state).map_err(|e| {
+        CliError::Failed(format!(
+            "rebuilding the simulation from {} (step {start}): {e}",
+            dir.join(rundir::CHECKPOINT_FILE).display()
+        ))
+    })?;
+    sim.times = serde_json::from_value(checkpoint.progress.times.clone()).map_err(|e| {
+        CliError::Input(format!(
+            "{}: bad stage times: {e}",
+            dir.join(rundir::CHECKPOINT_FILE).display()
+        ))
+    })?;
+    let mut driver = Driver::new(
+        dir,
+        config,
+        sim,
+        series,
+        rows,
+        checkpoint.progress,
+        progress,
+        stop,
+        started,
+    );
+    driver.outputs.write_indexes()?;
+    driver.setup_s = started.elapsed().as_secs_f64();
+    driver.run(total)
+}
+
+/// How a session of the time loop ended.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Status {
+    /// Still going (summaries written at checkpoints).
+    Running,
+    /// Reached `run.strain`.
+    Finished,
+    /// Stopped when steady (`run.stop_when_steady`).
+    Steady,
+    /// Stopped by a signal, after a checkpoint.
+    Interrupted,
+    /// A step failed.
+    Failed,
+}
+
+impl Status {
+    fn as_str(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Finished => "finished",
+            Status::Steady => "steady",
+            Status::Interrupted => "interrupted",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// The time loop and its writers.
+struct Driver {
+    dir: PathBuf,
+    config: Config,
+    sim: Simulation,
+    series: Series,
+    /// Every row of `series.csv` so far.
+    rows: Vec<SeriesRow>,
+    outputs: Outputs,
+    progress: Progress,
+    stop: Arc<AtomicBool>,
+    /// Start of this session.
+    started: Instant,
+    /// Seconds of this session before the loop (meshing or reading).
+    setup_s: f64,
+    /// Wall-clock seconds of the earlier sessions, up to their checkpoint.
+    wall_before: f64,
+    /// Sessions including this one.
+    sessions: u32,
+    /// Step and exactness of the last checkpoint written.
+    last_checkpoint: (u64, bool),
+    /// Steps in the steady test's window.
+    window: usize,
+    /// The first steady row, if any.
+    steady: Option<SeriesRow>,
+}
+
+impl Driver {
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        dir: PathBuf,
+        config: Config,
+        sim: Simulation,
+        series: Series,
+        rows: Vec<SeriesRow>,
+        book: Bookkeeping,
+        progress: Progress,
+        stop: Arc<AtomicBool>,
+        started: Instant,
+    ) -> Self {
+        let window = steady_window_steps(sim.params.dt);
+        let tolerance = config.run.steady_tolerance;
+        // The first steady step among the rows kept by a resumed run.
+        let steady = (1..=rows.len())
+            .find(|&n| is_steady(&rows[..n], window, tolerance))
+            .map(|n| rows[n - 1]);
+        Driver {
+            outputs: Outputs::new(&dir, book.fields, book.surface),
+            dir,
+            config,
+            sim,
+            series,
+            rows,
+            progress,
+            stop,
+            started,
+            setup_s: 0.0,
+            wall_before: book.wall_s,
+            sessions: book.sessions + 1,
+            last_checkpoint: (book.step, book.exact_restart),
+            window,
+            steady,
+        }
+    }
+
+    fn step_number(&self) -> u64 {
+        self.sim.state.step
+    }
+
+    /// Strain of the current step, `step · Δt` (one rounding, the same in a
+    /// resumed run).
+    fn strain(&self) -> f64 {
+        self.sim.state.step as f64 * self.sim.params.dt
+    }
+
+    fn wall_s(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Steps until `total`, or until steady, interrupted or failed.
+    fn run(mut self, total: u64) -> Result<ExitCode, CliError> {
+        let checkpoint_every = u64::from(self.config.run.checkpoint_every);
+        let output_every = self.config.run.output_every;
+        let dt = self.sim.params.dt;
+        let stop_when_steady = self.config.run.stop_when_steady;
+        let mut status = Status::Finished;
+        while self.step_number() < total {
+            if stop_when_steady && self.steady.is_some() {
+                status = Status::Steady;
+                break;
+            }
+            if self.stop.load(Ordering::SeqCst) {
+                status = Status::Interrupted;
+                break;
+            }
+            let report = match self.sim.step() {
+                Ok(r) => r,
+                Err(e) => return self.fail(e),
+            };
+            let row = self.row(&report);
+            self.series.push(&row)?;
+            self.rows.push(row);
+            if self.steady.is_none()
+                && is_steady(&self.rows, self.window, self.config.run.steady_tolerance)
+            {
+                self.steady = Some(row);
+                self.progress.note(&format!(
+                    "steady at strain {:.3} (step {}): D = {:.5}, theta = {:.3} deg",
+                    row.strain, row.step, row.deformation, row.theta_deg
+                ));
+            }
+            let s = self.step_number();
+            if is_output_step(s, dt, output_every) {
+                self.output()?;
+            }
+            if s % checkpoint_every == 0 {
+                self.checkpoint(true)?;
+            }
+            self.progress
+                .step(s, row.strain, row.deformation, row.theta_deg);
+        }
+        if status == Status::Finished && stop_when_steady && self.steady.is_some() {
+            status = Status::Steady;
+        }
+        let s = self.step_number();
+        if status == Status::Interrupted {
+            if self.last_checkpoint.0 != s {
+                self.checkpoint(false)?;
+            }
+            self.plots();
+        } else if s > 0 && self.outputs.fields.last().map(|e| e.strain) != Some(self.strain()) {
+            // The final fields (after the last checkpoint, so that a resumed
+            // run does not keep an output an uninterrupted one would not have).
+            self.output()?;
+        } else {
+            self.plots();
+        }
+        self.write_summary(status, None)?;
+        self.progress.finish();
+        self.report(status);
+        Ok(if status == Status::Interrupted {
+            ExitCode::from(EXIT_INTERRUPTED)
+        } else {
+            ExitCode::SUCCESS
+        })
+    }
+
+    /// The series row of the step just taken.
+    fn row(&self, report: &StepReport) -> SeriesRow {
+        let shape = &report.shape;
+        SeriesRow {
+            step: self.step_number(),
+            strain: self.strain(),
+            deformation: shape.deformation,
+            theta_deg: shape.theta_deg,
+            length: shape.length,
+            breadth: shape.breadth,
+            width: shape.width,
+            centroid: shape.centroid,
+            volume_ratio: shape.volume / self.sim.state.initial_volume,
+            y_c_over_h: shape.centroid[1] / self.sim.params.height(),
+            min_eig_b: report.min_eig_b,
+            stokes_iterations: report.stokes.iterations as u64,
+            stokes_residual: report.stokes.relative_residual,
+            remeshes: self.sim.state.num_remeshes,
+        }
+    }
+
+    /// VTU fields of the current state, then the plots.
+    fn output(&mut self) -> Result<(), CliError> {
+        let strain = self.strain();
+        self.outputs.write(&self.sim, strain)?;
+        self.plots();
+        Ok(())
+    }
+
+    /// Redraws the plots; a failure is reported, not fatal.
+    fn plots(&self) {
+        if let Err(e) = plots::write_plots(&self.dir, &self.rows) {
+            self.progress.note(&format!("warning: {e}"));
+        }
+    }
+
+    /// Writes `checkpoint.json` for the current state, then a "running" summary.
+    fn checkpoint(&mut self, exact_restart: bool) -> Result<(), CliError> {
+        let book = Bookkeeping {
+            step: self.step_number(),
+            exact_restart,
+            fields: self.outputs.fields.clone(),
+            surface: self.outputs.surface.clone(),
+            times: serde_json::to_value(self.sim.times).expect("stage times serialise"),
+            wall_s: self.wall_s(),
+            sessions: self.sessions,
+        };
+        rundir::write_checkpoint(&self.dir, &book, &self.sim.params, &self.sim.state)?;
+        self.last_checkpoint = (book.step, exact_restart);
+        self.write_summary(Status::Running, None)
+    }
+
+    /// A failed step: summary, plots, and the error for `main` (exit code 1).
+    fn fail(mut self, e: SimulationError) -> Result<ExitCode, CliError> {
+        self.progress.finish();
+        let from = self.strain();
+        let message = format!(
+            "step {} (strain {} to {}) failed: {e}",
+            self.step_number() + 1,
+            from,
+            from + self.sim.params.dt
+        );
+        self.plots();
+        self.write_summary(Status::Failed, Some(&message))?;
+        let (step, _) = self.last_checkpoint;
+        Err(CliError::Failed(format!(
+            "{message}\n  run directory {}: series.csv has the steps before; checkpoint.json \
+             (step {step}) is kept",
+            self.dir.display()
+        )))
+    }
+
+    fn write_summary(&mut self, status: Status, message: Option<&str>) -> Result<(), CliError> {
+        let summary = self.summary(status, message);
+        rundir::write_text(&self.dir, rundir::SUMMARY_FILE, &pretty(&summary))
+    }
+
+    /// `summary.json`.
+    fn summary(&self, status: Status, message: Option<&str>) -> serde_json::Value {
+        let height = self.sim.params.height();
+        let values = |r: &SeriesRow| {
+            json!({
+                "step": r.step,
+                "strain": r.strain,
+                "D": r.deformation,
+                "theta_deg": r.theta_deg,
+                "y_c": r.centroid[1],
+                "y_c_over_H": r.y_c_over_h,
+                "L": r.length,
+                "B": r.breadth,
+                "W": r.width,
+                "x_c": r.centroid[0],
+                "z_c": r.centroid[2],
+                "volume": r.volume_ratio,
+            })
+        };
+        let last = self.rows.last();
+        let tolerance = self.config.run.steady_tolerance;
+        let (checkpoint_step, exact) = self.last_checkpoint;
+        let mesh = &self.sim.state.mesh;
+        json!({
+            "status": status.as_str(),
+            "message": message,
+            "softbead_version": env!("CARGO_PKG_VERSION"),
+            "steps": self.step_number(),
+            "strain": self.strain(),
+            "target_strain": self.config.run.strain,
+            "dt": self.sim.params.dt,
+            "wall_separation_H": height,
+            "final": last.map(values),
+            "steady": self.steady.is_some(),
+            "steady_criterion": format!(
+                "over the last {STEADY_WINDOW} strain unit: (max D - min D)/D < {tolerance} \
+                 (run.steady_tolerance) and max theta - min theta < {STEADY_THETA_DEG} deg"
+            ),
+            "steady_tolerance": tolerance,
+            "steady_theta_tolerance_deg": STEADY_THETA_DEG,
+            "steady_window_strain": STEADY_WINDOW,
+            "steady_values": self.steady.as_ref().map(values),
+            "steady_at_end": is_steady(&self.rows, self.window, tolerance),
+            "wall_s": self.wall_s(),
+            "wall_s_this_session": self.started.elapsed().as_secs_f64(),
+            "setup_s_this_session": self.setup_s,
+            "sessions": self.sessions,
+            "remeshes": self.sim.state.num_remeshes,
+            "dofs": self.sim.num_dofs(),
+            "unknowns": self.sim.num_unknowns(),
+            "cells": mesh.num_cells(),
+            "stage_times_s": self.sim.times,
+            "peak_rss_mb": peak_rss_mb(),
+            "checkpoint": {
+                "step": checkpoint_step,
+                "strain": checkpoint_step as f64 * self.sim.params.dt,
+                "exact_restart": exact,
+            },
+        })
+    }
+
+    /// The closing lines for people.
+    fn report(&self, status: Status) {
+        let dir = self.dir.display();
+        let wall = clock(self.started.elapsed().as_secs_f64());
+        let what = match status {
+            Status::Interrupted => format!(
+                "interrupted at step {} (strain {:.4}); checkpoint written: continue with \
+                 `softbead resume {dir}`",
+                self.step_number(),
+                self.strain()
+            ),
+            Status::Steady => format!(
+                "steady at strain {:.4}; stopped (run.stop_when_steady)",
+                self.strain()
+            ),
+            _ => format!("finished: {} steps, strain {:.4}", self.step_number(), self.strain()),
+        };
+        self.progress.note(&format!("{what} ({wall})"));
+        if let Some(r) = self.rows.last() {
+            self.progress.note(&format!(
+                "  D = {:.5}  theta = {:.3} deg  y_c/H = {:.5}  volume = {:.6}  remeshes {}",
+                r.deformation, r.theta_deg, r.y_c_over_h, r.volume_ratio, r.remeshes
+            ));
+        }
+        self.progress.note(&format!("  results in {dir}"));
+    }
+}
+
+fn pretty(v: &serde_json::Value) -> String {
+    let mut s = serde_json::to_string_pretty(v).expect("a JSON value serialises");
+    s.push('\n');
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_end_on_the_strain() {
+        assert_eq!(steps_and_dt(10.0, 0.02), (500, 0.02));
+        assert_eq!(steps_and_dt(0.2, 0.02), (10, 0.02));
+        assert_eq!(steps_and_dt(0.1, 0.02), (5, 0.02));
+        let (n, dt) = steps_and_dt(0.25, 0.02);
+        assert_eq!(n, 13);
+        assert!((n as f64 * dt - 0.25).abs() < 1e-15);
+    }
+
+    #[test]
+    fn outputs_fall_on_the_nearest_steps() {
+        let steps = |dt: f64, every: f64, n: u64| -> Vec<u64> {
+            (1..=n).filter(|&s| is_output_step(s, dt, every)).collect()
+        };
+        assert_eq!(steps(0.02, 1.0, 200), vec![50, 100, 150, 200]);
+        assert_eq!(steps(0.3, 1.0, 10), vec![3, 7, 10]);
+        assert_eq!(steps(0.02, 0.01, 3), vec![1, 2, 3]);
+    }
+
+    fn row(step: u64, d: f64, theta: f64) -> SeriesRow {
+        SeriesRow {
+            step,
+            strain: step as f64 * 0.1,
+            deformation: d,
+            theta_deg: theta,
+            length: 1.0,
+            breadth: 1.0,
+            width: 1.0,
+            centroid: [0.0; 3],
+            volume_ratio: 1.0,
+            y_c_over_h: 0.0,
+            min_eig_b: 1.0,
+            stokes_iterations: 1,
+            stokes_residual: 0.0,
+            remeshes: 0,
+        }
+    }
+
+    #[test]
+    fn steady_needs_a_whole_quiet_window() {
+        let window = steady_window_steps(0.1);
+        assert_eq!(window, 10);
+        // D settles like 0.1 (1 - e^{-γ}).
+        let rows: Vec<_> = (1..=200)
+            .map(|k| {
+                let g = k as f64 * 0.1;
+                row(k, 0.1 * (1.0 - (-g).exp()), 30.0 + 10.0 * (-g).exp())
+            })
+            .collect();
+        let first = (1..=rows.len()).find(|&n| is_steady(&rows[..n], window, 1e-3));
+        // (e^{-(γ-1)} - e^{-γ}) ≈ 1.7 e^{-γ} < 1e-3 at γ ≈ 7.5 (θ is quiet by then).
+        let g = first.unwrap() as f64 * 0.1;
+        assert!((7.0..8.0).contains(&g), "steady at {g}");
+        assert!(!is_steady(&rows[..window], window, 1e-3));
+        // An oscillation whose ends agree is not steady.
+        let wavy: Vec<_> = (1..=50)
+            .map(|k| row(k, 0.1 + 0.01 * (k as f64 * 0.1 * std::f64::consts::TAU).sin(), 30.0))
+            .collect();
+        assert!(!is_steady(&wavy, window, 1e-3));
+    }
+
+    #[test]
+    fn non_newtonian_matrix_is_refused_with_exit_code_two() {
+        let config = config::resolve(
+            "[matrix]\nmodel = \"giesekus\"\nmobility = 0.2\n",
+            "t.toml",
+            &[],
+        )
+        .unwrap();
+        match parameters(&config) {
+            Err(CliError::Input(m)) => assert!(m.contains("not implemented yet"), "{m}"),
+            _ => panic!("accepted a Giesekus matrix"),
+        }
+        let p = parameters(&config::resolve("", BUILT_IN_SOURCE, &[]).unwrap()).unwrap();
+        assert_eq!(p.refactor_every, 25);
+        assert_eq!(p.mesh.at_particle, 0.2);
+        assert_eq!(p.stokes_solver, StokesSolverKind::Auto);
+    }
+}

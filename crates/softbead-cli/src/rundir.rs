@@ -1,0 +1,611 @@
+//! The run directory: where a run's files go, what they are called, and the
+//! writers of each (DESIGN.md §3 "Run directory").
+//!
+//! ```text
+//! DIR/config.toml        the fully resolved config (rewritten by `resume --set`)
+//! DIR/series.csv         header, then one row per step (no wall times: it is
+//!                        identical, byte for byte, for a resumed run)
+//! DIR/summary.json       final and steady values, status, counts, timings
+//! DIR/checkpoint.json    Parameters + State + what the writers need to go on
+//! DIR/fields.pvd         index of DIR/fields/fields_NNNN.vtu (volume fields)
+//! DIR/surface.pvd        index of DIR/fields/surface_NNNN.vtu (particle surface)
+//! DIR/D.png, theta.png, yc.png   plots against strain
+//! ```
+//!
+//! Every file except `series.csv` is replaced atomically
+//! ([`softbead::io::write_atomic`]); `series.csv` grows by whole, flushed rows.
+
+use crate::CliError;
+use serde::{Deserialize, Serialize};
+use softbead::io::csv::{read_csv, CsvWriter};
+use softbead::io::vtu::{PvdIndex, SurfaceWriter, VtuMesh, VtuSurface, VtuWriter};
+use softbead::io::write_atomic;
+use softbead::mesh::Subdomain;
+use softbead::physics::tensor::{Sym3, SYM_IDENTITY};
+use softbead::sim::{Parameters, Simulation, State};
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+pub const CONFIG_FILE: &str = "config.toml";
+pub const SERIES_FILE: &str = "series.csv";
+pub const SUMMARY_FILE: &str = "summary.json";
+pub const CHECKPOINT_FILE: &str = "checkpoint.json";
+pub const FIELDS_DIR: &str = "fields";
+pub const FIELDS_PVD: &str = "fields.pvd";
+pub const SURFACE_PVD: &str = "surface.pvd";
+pub const PLOT_FILES: [&str; 3] = ["D.png", "theta.png", "yc.png"];
+
+/// The columns of `series.csv`, in order. Lengths in R, angles in degrees,
+/// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
+/// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
+/// `remeshes` is the running count.
+pub const SERIES_COLUMNS: [&str; 16] = [
+    "step",
+    "strain",
+    "D",
+    "theta_deg",
+    "L",
+    "B",
+    "W",
+    "x_c",
+    "y_c",
+    "z_c",
+    "volume",
+    "y_c_over_H",
+    "min_eig_b",
+    "stokes_iterations",
+    "stokes_residual",
+    "remeshes",
+];
+
+/// Files a run writes at the top of its directory (the VTU files go below
+/// [`FIELDS_DIR`]).
+fn run_files() -> impl Iterator<Item = &'static str> {
+    [
+        CONFIG_FILE,
+        SERIES_FILE,
+        SUMMARY_FILE,
+        CHECKPOINT_FILE,
+        FIELDS_PVD,
+        SURFACE_PVD,
+    ]
+    .into_iter()
+    .chain(PLOT_FILES)
+}
+
+fn io_error(what: &str, path: &Path, e: io::Error) -> CliError {
+    CliError::Failed(format!("cannot {what} {}: {e}", path.display()))
+}
+
+/// Whether `dir` is missing or an empty directory.
+fn is_free(dir: &Path) -> bool {
+    match fs::read_dir(dir) {
+        Ok(mut entries) => entries.next().is_none(),
+        Err(e) => e.kind() == io::ErrorKind::NotFound,
+    }
+}
+
+/// Chooses and creates the directory of a new run.
+///
+/// - `out` given: used if missing or empty; if it holds anything, refused
+///   unless `force`, which reuses it and deletes the files a run writes
+///   (nothing else).
+/// - otherwise `runs/STEM`, or `runs/STEM-2`, `runs/STEM-3`, … for the first
+///   that is missing or empty, so no earlier run is ever overwritten.
+pub fn prepare_new(out: Option<&Path>, stem: &str, force: bool) -> Result<PathBuf, CliError> {
+    let dir = match out {
+        Some(dir) => {
+            if dir.exists() && !dir.is_dir() {
+                return Err(CliError::Input(format!(
+                    "--out {}: exists and is not a directory",
+                    dir.display()
+                )));
+            }
+            if !is_free(dir) {
+                if !force {
+                    return Err(CliError::Input(format!(
+                        "--out {}: the directory exists and is not empty (it may hold an earlier \
+                         run); use --force to overwrite its run files, or choose another \
+                         directory",
+                        dir.display()
+                    )));
+                }
+                clear_run_files(dir)?;
+            }
+            dir.to_path_buf()
+        }
+        None => {
+            let base = Path::new("runs");
+            let mut k = 1;
+            loop {
+                let name = if k == 1 {
+                    stem.to_string()
+                } else {
+                    format!("{stem}-{k}")
+                };
+                let candidate = base.join(name);
+                if is_free(&candidate) && !candidate.is_file() {
+                    break candidate;
+                }
+                k += 1;
+            }
+        }
+    };
+    fs::create_dir_all(dir.join(FIELDS_DIR)).map_err(|e| io_error("create", &dir, e))?;
+    Ok(dir)
+}
+
+/// Deletes the files a run writes (and their temporaries) from `dir`.
+fn clear_run_files(dir: &Path) -> Result<(), CliError> {
+    for name in run_files() {
+        for path in [dir.join(name), dir.join(format!("{name}.tmp"))] {
+            remove_if_present(&path)?;
+        }
+    }
+    remove_outputs_from(dir, 0)
+}
+
+fn remove_if_present(path: &Path) -> Result<(), CliError> {
+    match fs::remove_file(path) {
+        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(io_error("remove", path, e)),
+        _ => Ok(()),
+    }
+}
+
+/// Deletes `fields/fields_NNNN.vtu` and `fields/surface_NNNN.vtu` with
+/// `NNNN >= first` (outputs of steps that a resumed run computes again).
+pub fn remove_outputs_from(dir: &Path, first: usize) -> Result<(), CliError> {
+    let fields = dir.join(FIELDS_DIR);
+    let Ok(entries) = fs::read_dir(&fields) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let number = ["fields_", "surface_"]
+            .iter()
+            .find_map(|p| name.strip_prefix(p))
+            .and_then(|rest| rest.strip_suffix(".vtu"))
+            .and_then(|n| n.parse::<usize>().ok());
+        if number.is_some_and(|n| n >= first) {
+            remove_if_present(&entry.path())?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `text` to `DIR/name` atomically.
+pub fn write_text(dir: &Path, name: &str, text: &str) -> Result<(), CliError> {
+    let path = dir.join(name);
+    write_atomic(&path, |w| w.write_all(text.as_bytes())).map_err(|e| io_error("write", &path, e))
+}
+
+/// One row of `series.csv`, as the run keeps it in memory (for the steady
+/// test and the plots).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeriesRow {
+    pub step: u64,
+    pub strain: f64,
+    pub deformation: f64,
+    pub theta_deg: f64,
+    pub length: f64,
+    pub breadth: f64,
+    pub width: f64,
+    pub centroid: [f64; 3],
+    pub volume_ratio: f64,
+    pub y_c_over_h: f64,
+    pub min_eig_b: f64,
+    pub stokes_iterations: u64,
+    pub stokes_residual: f64,
+    pub remeshes: u64,
+}
+
+impl SeriesRow {
+    /// The values in [`SERIES_COLUMNS`] order.
+    fn values(&self) -> [f64; 16] {
+        [
+            self.step as f64,
+            self.strain,
+            self.deformation,
+            self.theta_deg,
+            self.length,
+            self.breadth,
+            self.width,
+            self.centroid[0],
+            self.centroid[1],
+            self.centroid[2],
+            self.volume_ratio,
+            self.y_c_over_h,
+            self.min_eig_b,
+            self.stokes_iterations as f64,
+            self.stokes_residual,
+            self.remeshes as f64,
+        ]
+    }
+
+    fn from_values(v: &[f64]) -> Self {
+        SeriesRow {
+            step: v[0] as u64,
+            strain: v[1],
+            deformation: v[2],
+            theta_deg: v[3],
+            length: v[4],
+            breadth: v[5],
+            width: v[6],
+            centroid: [v[7], v[8], v[9]],
+            volume_ratio: v[10],
+            y_c_over_h: v[11],
+            min_eig_b: v[12],
+            stokes_iterations: v[13] as u64,
+            stokes_residual: v[14],
+            remeshes: v[15] as u64,
+        }
+    }
+}
+
+/// `series.csv`, open for appending whole rows.
+pub struct Series {
+    path: PathBuf,
+    writer: CsvWriter<File>,
+}
+
+impl Series {
+    /// Creates `DIR/series.csv` with its header.
+    pub fn create(dir: &Path) -> Result<Self, CliError> {
+        let path = dir.join(SERIES_FILE);
+        let file = File::create(&path).map_err(|e| io_error("create", &path, e))?;
+        let writer =
+            CsvWriter::new(file, &SERIES_COLUMNS).map_err(|e| io_error("write", &path, e))?;
+        Ok(Series { path, writer })
+    }
+
+    /// Cuts `DIR/series.csv` back to its header and the rows of steps up to
+    /// `last_step` (those lines kept byte for byte), and opens it for
+    /// appending. Returns the kept rows.
+    pub fn truncate_and_open(dir: &Path, last_step: u64) -> Result<(Self, Vec<SeriesRow>), CliError> {
+        let path = dir.join(SERIES_FILE);
+        let text = fs::read_to_string(&path).map_err(|e| io_error("read", &path, e))?;
+        let mut lines = text.split_inclusive('\n');
+        let header = lines.next().unwrap_or("");
+        if header.trim_end() != SERIES_COLUMNS.join(",") {
+            return Err(CliError::Input(format!(
+                "{}: unexpected header (not written by this version of softbead?)",
+                path.display()
+            )));
+        }
+        let mut kept = String::from(header);
+        for line in lines {
+            // A row cut short by a kill has no line end: drop it.
+            if !line.ends_with('\n') {
+                break;
+            }
+            let step = line
+                .split(',')
+                .next()
+                .and_then(|s| s.parse::<u64>().ok())
+                .ok_or_else(|| {
+                    CliError::Input(format!("{}: malformed row {line:?}", path.display()))
+                })?;
+            if step > last_step {
+                break;
+            }
+            kept.push_str(line);
+        }
+        let table = read_csv(&kept)
+            .map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
+        let rows: Vec<SeriesRow> = table.rows.iter().map(|r| SeriesRow::from_values(r)).collect();
+        if rows.len() as u64 != last_step || rows.iter().zip(1..).any(|(r, k)| r.step != k) {
+            return Err(CliError::Input(format!(
+                "{}: holds {} rows up to the checkpoint's step {last_step}, expected one per step",
+                path.display(),
+                rows.len()
+            )));
+        }
+        write_atomic(&path, |w| w.write_all(kept.as_bytes()))
+            .map_err(|e| io_error("write", &path, e))?;
+        let file = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .map_err(|e| io_error("open", &path, e))?;
+        let writer = CsvWriter::continuing(file, SERIES_COLUMNS.len());
+        Ok((Series { path, writer }, rows))
+    }
+
+    /// Appends one row (written whole and flushed).
+    pub fn push(&mut self, row: &SeriesRow) -> Result<(), CliError> {
+        self.writer
+            .row(&row.values())
+            .map_err(|e| io_error("write", &self.path, e))
+    }
+}
+
+/// One `.pvd` entry as stored in a checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OutputEntry {
+    /// Strain of the output.
+    pub strain: f64,
+    /// The file, relative to the run directory.
+    pub file: String,
+}
+
+/// The VTU outputs written so far and the layouts of the current mesh.
+pub struct Outputs {
+    dir: PathBuf,
+    /// Volume files, in order.
+    pub fields: Vec<OutputEntry>,
+    /// Surface files, in order.
+    pub surface: Vec<OutputEntry>,
+    /// Layouts, rebuilt when the mesh changes (tagged with the remesh count).
+    layouts: Option<(u64, VtuMesh, VtuSurface)>,
+}
+
+impl Outputs {
+    pub fn new(dir: &Path, fields: Vec<OutputEntry>, surface: Vec<OutputEntry>) -> Self {
+        Outputs {
+            dir: dir.to_path_buf(),
+            fields,
+            surface,
+            layouts: None,
+        }
+    }
+
+    /// Writes `fields/fields_NNNN.vtu` and `fields/surface_NNNN.vtu` for the
+    /// current state of `sim`, at strain `strain`, and rewrites both indexes.
+    ///
+    /// Volume fields: `velocity` (continuous), `pressure` (one value per side
+    /// at the particle surface), `particle_stress` τ = G_p(B − I) and
+    /// `left_cauchy_green` B (particle side; zero and the identity in the
+    /// matrix), and the cell field `subdomain`. Symmetric tensors in VTK's
+    /// component order xx, yy, zz, xy, yz, xz. Surface: `velocity`, and the
+    /// particle side's `pressure` and `particle_stress`.
+    pub fn write(&mut self, sim: &Simulation, strain: f64) -> Result<(), CliError> {
+        let mesh = &sim.state.mesh;
+        let remeshes = sim.state.num_remeshes;
+        if self.layouts.as_ref().is_none_or(|(r, _, _)| *r != remeshes) {
+            self.layouts = Some((remeshes, VtuMesh::new(mesh), VtuSurface::interface(mesh)));
+        }
+        let (_, volume, surface) = self.layouts.as_ref().expect("built above");
+        let index = self.fields.len();
+        let velocity = sim.node_velocity();
+        let stress = sim.particle_stress();
+        let b = &sim.state.left_cauchy_green;
+        let on_particle = |values: &[Sym3], n: u32, s: Subdomain, outside: Sym3| match s {
+            Subdomain::Particle => vtk_order(&sim.particle_node_value(values, n).unwrap_or(outside)),
+            Subdomain::Matrix => vtk_order(&outside),
+        };
+
+        let fields_name = format!("{FIELDS_DIR}/fields_{index:04}.vtu");
+        let path = self.dir.join(&fields_name);
+        let mut writer = VtuWriter::new(volume, mesh);
+        writer
+            .time(strain)
+            .point_field("velocity", |n| velocity[n as usize])
+            .point_field_by_subdomain("pressure", |n, s| [sim.node_pressure(n, s)])
+            .point_field_by_subdomain("particle_stress", |n, s| {
+                on_particle(&stress, n, s, [0.0; 6])
+            })
+            .point_field_by_subdomain("left_cauchy_green", |n, s| {
+                on_particle(b, n, s, SYM_IDENTITY)
+            });
+        write_atomic(&path, |w| writer.write(w)).map_err(|e| io_error("write", &path, e))?;
+
+        let surface_name = format!("{FIELDS_DIR}/surface_{index:04}.vtu");
+        let path = self.dir.join(&surface_name);
+        let particle = Subdomain::Particle;
+        let mut writer = SurfaceWriter::new(surface, mesh);
+        writer
+            .time(strain)
+            .point_field("velocity", |n| velocity[n as usize])
+            .point_field("pressure", |n| [sim.node_pressure(n, particle)])
+            .point_field("particle_stress", |n| {
+                on_particle(&stress, n, particle, [0.0; 6])
+            });
+        write_atomic(&path, |w| writer.write(w)).map_err(|e| io_error("write", &path, e))?;
+
+        self.fields.push(OutputEntry {
+            strain,
+            file: fields_name,
+        });
+        self.surface.push(OutputEntry {
+            strain,
+            file: surface_name,
+        });
+        self.write_indexes()
+    }
+
+    /// Rewrites `fields.pvd` and `surface.pvd` from the entries.
+    pub fn write_indexes(&self) -> Result<(), CliError> {
+        for (name, entries) in [(FIELDS_PVD, &self.fields), (SURFACE_PVD, &self.surface)] {
+            let mut index = PvdIndex::new();
+            for e in entries {
+                index.push(e.strain, e.file.clone());
+            }
+            let path = self.dir.join(name);
+            write_atomic(&path, |w| index.write(w)).map_err(|e| io_error("write", &path, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// `[xx, yy, zz, xy, xz, yz]` (the library's order) → VTK's `[xx, yy, zz, xy, yz, xz]`.
+fn vtk_order(s: &Sym3) -> Sym3 {
+    [s[0], s[1], s[2], s[3], s[5], s[4]]
+}
+
+/// Tag and version of the checkpoint format.
+pub const CHECKPOINT_FORMAT: &str = "softbead-checkpoint";
+pub const CHECKPOINT_VERSION: u32 = 1;
+
+/// What a checkpoint holds besides the simulation: enough for the writers to
+/// go on as if the run had never stopped.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Bookkeeping {
+    /// Steps taken (= `state.step`; rows of `series.csv` to keep).
+    pub step: u64,
+    /// Whether the step is a multiple of `run.checkpoint_every` (a forced
+    /// Stokes refactorisation follows it), so that a resumed run repeats an
+    /// uninterrupted one bit for bit. Checkpoints written on a signal between
+    /// those steps continue correctly, to the solver tolerance.
+    pub exact_restart: bool,
+    /// Volume outputs written up to the checkpoint.
+    pub fields: Vec<OutputEntry>,
+    /// Surface outputs written up to the checkpoint.
+    pub surface: Vec<OutputEntry>,
+    /// Stage times accumulated up to the checkpoint (`Simulation::times`, as
+    /// JSON: the library does not export the type's name).
+    pub times: serde_json::Value,
+    /// Wall-clock seconds spent up to the checkpoint (all sessions).
+    pub wall_s: f64,
+    /// Sessions (a run plus its resumes) up to this one.
+    pub sessions: u32,
+}
+
+#[derive(Serialize)]
+struct CheckpointRef<'a> {
+    format: &'static str,
+    version: u32,
+    progress: &'a Bookkeeping,
+    params: &'a Parameters,
+    state: &'a State,
+}
+
+/// A checkpoint as read back.
+#[derive(Deserialize)]
+pub struct Checkpoint {
+    format: String,
+    version: u32,
+    pub progress: Bookkeeping,
+    pub params: Parameters,
+    pub state: State,
+}
+
+/// Writes `DIR/checkpoint.json` atomically.
+pub fn write_checkpoint(
+    dir: &Path,
+    progress: &Bookkeeping,
+    params: &Parameters,
+    state: &State,
+) -> Result<(), CliError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    let checkpoint = CheckpointRef {
+        format: CHECKPOINT_FORMAT,
+        version: CHECKPOINT_VERSION,
+        progress,
+        params,
+        state,
+    };
+    write_atomic(&path, |w| {
+        serde_json::to_writer(&mut *w, &checkpoint).map_err(io::Error::other)
+    })
+    .map_err(|e| io_error("write", &path, e))
+}
+
+/// Reads `DIR/checkpoint.json`.
+pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint, CliError> {
+    let path = dir.join(CHECKPOINT_FILE);
+    let file = File::open(&path).map_err(|e| {
+        CliError::Input(format!(
+            "{}: cannot open the checkpoint ({e}); is {} a run directory?",
+            path.display(),
+            dir.display()
+        ))
+    })?;
+    let checkpoint: Checkpoint = serde_json::from_reader(io::BufReader::new(file))
+        .map_err(|e| CliError::Input(format!("{}: not a valid checkpoint: {e}", path.display())))?;
+    if checkpoint.format != CHECKPOINT_FORMAT || checkpoint.version != CHECKPOINT_VERSION {
+        return Err(CliError::Input(format!(
+            "{}: checkpoint format {:?} version {}, this softbead reads {CHECKPOINT_FORMAT:?} \
+             version {CHECKPOINT_VERSION}",
+            path.display(),
+            checkpoint.format,
+            checkpoint.version
+        )));
+    }
+    if checkpoint.progress.step != checkpoint.state.step {
+        return Err(CliError::Input(format!(
+            "{}: inconsistent checkpoint (step {} vs state step {})",
+            path.display(),
+            checkpoint.progress.step,
+            checkpoint.state.step
+        )));
+    }
+    Ok(checkpoint)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("softbead-rundir-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn row(step: u64) -> SeriesRow {
+        SeriesRow {
+            step,
+            strain: step as f64 * 0.02,
+            deformation: 0.1 / 3.0 * step as f64,
+            theta_deg: 45.0 - step as f64,
+            length: 1.1,
+            breadth: 0.9,
+            width: 1.0,
+            centroid: [0.0, 1e-7, -0.0],
+            volume_ratio: 1.0 - 1e-12,
+            y_c_over_h: 2.5e-8,
+            min_eig_b: 0.75,
+            stokes_iterations: 3,
+            stokes_residual: 1.5e-11,
+            remeshes: 0,
+        }
+    }
+
+    #[test]
+    fn series_truncation_keeps_lines_byte_for_byte() {
+        let dir = scratch("series");
+        let mut s = Series::create(&dir).unwrap();
+        for k in 1..=6 {
+            s.push(&row(k)).unwrap();
+        }
+        drop(s);
+        let full = fs::read_to_string(dir.join(SERIES_FILE)).unwrap();
+        // A row cut short by a kill.
+        fs::write(dir.join(SERIES_FILE), format!("{full}7,0.1")).unwrap();
+        let (mut s, rows) = Series::truncate_and_open(&dir, 4).unwrap();
+        assert_eq!(rows, (1..=4).map(row).collect::<Vec<_>>());
+        for k in 5..=6 {
+            s.push(&row(k)).unwrap();
+        }
+        drop(s);
+        assert_eq!(fs::read_to_string(dir.join(SERIES_FILE)).unwrap(), full);
+        // Fewer rows than the checkpoint's step is refused.
+        assert!(Series::truncate_and_open(&dir, 9).is_err());
+        fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn default_directories_never_reuse_a_non_empty_one() {
+        let dir = scratch("names");
+        let cwd = std::env::current_dir().unwrap();
+        // prepare_new works relative to the current directory; test the
+        // naming through explicit paths instead.
+        let a = prepare_new(Some(&dir.join("a")), "x", false).unwrap();
+        assert!(a.join(FIELDS_DIR).is_dir());
+        fs::write(a.join(SERIES_FILE), "x").unwrap();
+        assert!(matches!(
+            prepare_new(Some(&a), "x", false),
+            Err(CliError::Input(_))
+        ));
+        fs::write(a.join("notes.txt"), "mine").unwrap();
+        fs::write(a.join(FIELDS_DIR).join("fields_0003.vtu"), "old").unwrap();
+        prepare_new(Some(&a), "x", true).unwrap();
+        assert!(!a.join(SERIES_FILE).exists());
+        assert!(!a.join(FIELDS_DIR).join("fields_0003.vtu").exists());
+        assert_eq!(fs::read_to_string(a.join("notes.txt")).unwrap(), "mine");
+        assert_eq!(std::env::current_dir().unwrap(), cwd);
+        fs::remove_dir_all(dir).unwrap();
+    }
+}
