@@ -77,7 +77,10 @@ pub fn write_plots(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
             .collect();
         let target = dir.join(plot.file);
         // The encoder picks the format from the extension: keep `.png` last.
-        let partial = dir.join(format!(".{}.partial.png", plot.file.trim_end_matches(".png")));
+        let partial = dir.join(format!(
+            ".{}.partial.png",
+            plot.file.trim_end_matches(".png")
+        ));
         draw(&partial, plot, &points, text)
             .map_err(|e| format!("cannot draw {}: {e}", target.display()))?;
         std::fs::rename(&partial, &target)

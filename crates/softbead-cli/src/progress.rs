@@ -64,7 +64,9 @@ impl Progress {
             Progress::Quiet => {}
             Progress::Bar(bar) => {
                 bar.set_position(step);
-                bar.set_message(format!("strain {strain:.3}  D {d:.5}  theta {theta_deg:.2}"));
+                bar.set_message(format!(
+                    "strain {strain:.3}  D {d:.5}  theta {theta_deg:.2}"
+                ));
             }
             Progress::Plain {
                 total,

@@ -62,7 +62,11 @@ pub struct RunArgs {
     out: Option<PathBuf>,
     /// Override a config key, e.g. `--set particle.capillary=0.2` (a TOML value;
     /// a bare word is a string). Repeatable.
-    #[arg(long = "set", value_name = "SECTION.KEY=VALUE", allow_hyphen_values = true)]
+    #[arg(
+        long = "set",
+        value_name = "SECTION.KEY=VALUE",
+        allow_hyphen_values = true
+    )]
     set: Vec<String>,
     /// Use --out even if it holds files (the files a run writes are replaced;
     /// others are left alone).
@@ -79,7 +83,11 @@ pub struct ResumeArgs {
     dir: PathBuf,
     /// Change a `[run]` key that does not alter the computed steps:
     /// run.strain, run.output_every, run.steady_tolerance, run.stop_when_steady.
-    #[arg(long = "set", value_name = "SECTION.KEY=VALUE", allow_hyphen_values = true)]
+    #[arg(
+        long = "set",
+        value_name = "SECTION.KEY=VALUE",
+        allow_hyphen_values = true
+    )]
     set: Vec<String>,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -236,7 +244,10 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
                 "peak_rss_mb": peak_rss_mb(),
             });
             rundir::write_text(&dir, rundir::SUMMARY_FILE, &pretty(&summary))?;
-            return Err(CliError::Failed(format!("{message} (run directory {})", dir.display())));
+            return Err(CliError::Failed(format!(
+                "{message} (run directory {})",
+                dir.display()
+            )));
         }
     };
     let series = Series::create(&dir)?;
@@ -249,7 +260,17 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         wall_s: 0.0,
         sessions: 0,
     };
-    let mut driver = Driver::new(dir, config, sim, series, Vec::new(), book, progress, stop, started);
+    let mut driver = Driver::new(
+        dir,
+        config,
+        sim,
+        series,
+        Vec::new(),
+        book,
+        progress,
+        stop,
+        started,
+    );
     driver.setup_s = started.elapsed().as_secs_f64();
     driver.checkpoint(true)?;
     driver.run(total)
@@ -397,6 +418,8 @@ struct Driver {
     window: usize,
     /// The first steady row, if any.
     steady: Option<SeriesRow>,
+    /// Steps completed.
+    completed: u64,
 }
 
 impl Driver {
@@ -413,6 +436,7 @@ impl Driver {
         started: Instant,
     ) -> Self {
         let window = steady_window_steps(sim.params.dt);
+        let sim_step = sim.state.step;
         let tolerance = config.run.steady_tolerance;
         // The first steady step among the rows kept by a resumed run.
         let steady = (1..=rows.len())
@@ -434,17 +458,20 @@ impl Driver {
             last_checkpoint: (book.step, book.exact_restart),
             window,
             steady,
+            completed: sim_step,
         }
     }
 
+    /// Steps completed (a failed step may have advanced the state's counter
+    /// before it failed, e.g. in the remesh that ends it).
     fn step_number(&self) -> u64 {
-        self.sim.state.step
+        self.completed
     }
 
-    /// Strain of the current step, `step · Δt` (one rounding, the same in a
-    /// resumed run).
+    /// Strain of the last completed step, `step · Δt` (one rounding, the
+    /// same in a resumed run).
     fn strain(&self) -> f64 {
-        self.sim.state.step as f64 * self.sim.params.dt
+        self.completed as f64 * self.sim.params.dt
     }
 
     fn wall_s(&self) -> f64 {
@@ -471,6 +498,7 @@ impl Driver {
                 Ok(r) => r,
                 Err(e) => return self.fail(e),
             };
+            self.completed = self.sim.state.step;
             let row = self.row(&report);
             self.series.push(&row)?;
             self.rows.push(row);
@@ -672,7 +700,11 @@ impl Driver {
                 "steady at strain {:.4}; stopped (run.stop_when_steady)",
                 self.strain()
             ),
-            _ => format!("finished: {} steps, strain {:.4}", self.step_number(), self.strain()),
+            _ => format!(
+                "finished: {} steps, strain {:.4}",
+                self.step_number(),
+                self.strain()
+            ),
         };
         self.progress.note(&format!("{what} ({wall})"));
         if let Some(r) = self.rows.last() {
@@ -752,7 +784,13 @@ mod tests {
         assert!(!is_steady(&rows[..window], window, 1e-3));
         // An oscillation whose ends agree is not steady.
         let wavy: Vec<_> = (1..=50)
-            .map(|k| row(k, 0.1 + 0.01 * (k as f64 * 0.1 * std::f64::consts::TAU).sin(), 30.0))
+            .map(|k| {
+                row(
+                    k,
+                    0.1 + 0.01 * (k as f64 * 0.1 * std::f64::consts::TAU).sin(),
+                    30.0,
+                )
+            })
             .collect();
         assert!(!is_steady(&wavy, window, 1e-3));
     }

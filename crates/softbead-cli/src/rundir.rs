@@ -263,7 +263,10 @@ impl Series {
     /// Cuts `DIR/series.csv` back to its header and the rows of steps up to
     /// `last_step` (those lines kept byte for byte), and opens it for
     /// appending. Returns the kept rows.
-    pub fn truncate_and_open(dir: &Path, last_step: u64) -> Result<(Self, Vec<SeriesRow>), CliError> {
+    pub fn truncate_and_open(
+        dir: &Path,
+        last_step: u64,
+    ) -> Result<(Self, Vec<SeriesRow>), CliError> {
         let path = dir.join(SERIES_FILE);
         let text = fs::read_to_string(&path).map_err(|e| io_error("read", &path, e))?;
         let mut lines = text.split_inclusive('\n');
@@ -292,9 +295,13 @@ impl Series {
             }
             kept.push_str(line);
         }
-        let table = read_csv(&kept)
-            .map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
-        let rows: Vec<SeriesRow> = table.rows.iter().map(|r| SeriesRow::from_values(r)).collect();
+        let table =
+            read_csv(&kept).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
+        let rows: Vec<SeriesRow> = table
+            .rows
+            .iter()
+            .map(|r| SeriesRow::from_values(r))
+            .collect();
         if rows.len() as u64 != last_step || rows.iter().zip(1..).any(|(r, k)| r.step != k) {
             return Err(CliError::Input(format!(
                 "{}: holds {} rows up to the checkpoint's step {last_step}, expected one per step",
@@ -371,7 +378,9 @@ impl Outputs {
         let stress = sim.particle_stress();
         let b = &sim.state.left_cauchy_green;
         let on_particle = |values: &[Sym3], n: u32, s: Subdomain, outside: Sym3| match s {
-            Subdomain::Particle => vtk_order(&sim.particle_node_value(values, n).unwrap_or(outside)),
+            Subdomain::Particle => {
+                vtk_order(&sim.particle_node_value(values, n).unwrap_or(outside))
+            }
             Subdomain::Matrix => vtk_order(&outside),
         };
 
@@ -538,7 +547,8 @@ mod tests {
     use super::*;
 
     fn scratch(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("softbead-rundir-{name}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("softbead-rundir-{name}-{}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir

@@ -1,0 +1,182 @@
+//! Checkpoints and `softbead resume`: a run stopped and resumed writes the
+//! same `series.csv` (byte for byte) and fields as an uninterrupted run; a
+//! signal ends a run cleanly with a checkpoint; a failed step exits 1 with
+//! the step, the strain and the cause, and keeps the last checkpoint.
+
+mod run_support;
+
+use run_support::*;
+use std::time::{Duration, Instant};
+
+#[test]
+fn a_resumed_run_repeats_the_uninterrupted_one_bit_for_bit() {
+    let dir = scratch("resume-exact");
+    let straight = dir.join("straight");
+    let resumed = dir.join("resumed");
+    expect_code(&run_tiny(&straight, &["--set", "run.strain=0.2"]), 0);
+    // Stop at strain 0.1 (step 5; the last checkpoint is at step 4), then go on.
+    expect_code(&run_tiny(&resumed, &["--set", "run.strain=0.1"]), 0);
+    assert_eq!(series_rows(&resumed).1.len(), 5);
+    let result = softbead()
+        .args(["resume", "--quiet"])
+        .arg(&resumed)
+        .args(["--set", "run.strain=0.2"])
+        .output()
+        .unwrap();
+    expect_code(&result, 0);
+
+    assert_eq!(
+        read(&straight.join("series.csv")),
+        read(&resumed.join("series.csv"))
+    );
+    for file in [
+        "fields.pvd",
+        "surface.pvd",
+        "fields/fields_0000.vtu",
+        "fields/fields_0001.vtu",
+        "fields/surface_0001.vtu",
+    ] {
+        assert_eq!(
+            std::fs::read(straight.join(file)).unwrap(),
+            std::fs::read(resumed.join(file)).unwrap(),
+            "{file} differs"
+        );
+    }
+    assert!(!resumed.join("fields/fields_0002.vtu").exists());
+    // The checkpoints agree in everything but the timings.
+    let checkpoint = |d: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&read(&d.join("checkpoint.json"))).unwrap()
+    };
+    let (a, b) = (checkpoint(&straight), checkpoint(&resumed));
+    assert_eq!(a["state"], b["state"]);
+    assert_eq!(a["params"], b["params"]);
+    for key in ["step", "exact_restart", "fields", "surface"] {
+        assert_eq!(a["progress"][key], b["progress"][key], "{key}");
+    }
+    let s = summary(&resumed);
+    assert_eq!(s["status"], "finished");
+    assert_eq!(s["steps"], 10);
+    assert_eq!(s["sessions"], 2);
+    assert_eq!(s["final"], summary(&straight)["final"]);
+    assert!(read(&resumed.join("config.toml")).contains("strain = 0.2"));
+
+    // Resuming a finished run without changes recomputes the steps after the
+    // last checkpoint and ends in the same place.
+    let result = softbead()
+        .args(["resume", "--quiet"])
+        .arg(&resumed)
+        .output()
+        .unwrap();
+    expect_code(&result, 0);
+    assert_eq!(
+        read(&straight.join("series.csv")),
+        read(&resumed.join("series.csv"))
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn sigint_finishes_the_step_writes_a_checkpoint_and_resume_completes() {
+    let dir = scratch("sigint");
+    let out = dir.join("run");
+    // 50 steps of the tiny case (a few seconds); stop it after some steps.
+    let mut child = softbead()
+        .args(["run", "--quiet", "--out"])
+        .arg(&out)
+        .args(TINY)
+        .args(["--set", "run.strain=1.0"])
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let rows_now = || {
+        std::fs::read_to_string(out.join("series.csv"))
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0)
+    };
+    while rows_now() < 6 {
+        assert!(started.elapsed() < Duration::from_secs(60), "no progress");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "ended before the signal"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130), "{status:?}");
+
+    let s = summary(&out);
+    assert_eq!(s["status"], "interrupted");
+    let steps = s["steps"].as_u64().unwrap();
+    assert!((6..50).contains(&steps), "stopped at step {steps}");
+    assert_eq!(series_rows(&out).1.len() as u64, steps);
+    let checkpoint: serde_json::Value =
+        serde_json::from_str(&read(&out.join("checkpoint.json"))).unwrap();
+    assert_eq!(checkpoint["progress"]["step"].as_u64(), Some(steps));
+    assert_eq!(s["checkpoint"]["step"].as_u64(), Some(steps));
+    assert_eq!(
+        s["checkpoint"]["exact_restart"].as_bool(),
+        Some(steps % 4 == 0)
+    );
+
+    let result = softbead()
+        .args(["resume", "--quiet"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    expect_code(&result, 0);
+    let (_, rows) = series_rows(&out);
+    assert_eq!(rows.len(), 50);
+    let s = summary(&out);
+    assert_eq!(s["status"], "finished");
+    assert_eq!(s["steps"], 50);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_failed_step_exits_one_naming_the_step_and_keeps_the_checkpoint() {
+    let dir = scratch("failure");
+    let out = dir.join("run");
+    // No solver reaches a relative residual of 1e-300: the first step fails.
+    let result = run_tiny(
+        &out,
+        &["--set", "run.strain=0.1", "--set", "solver.rtol=1e-300"],
+    );
+    expect_code(&result, 1);
+    let message = stderr(&result);
+    assert!(
+        message.contains("step 1 (strain 0 to 0.02) failed"),
+        "{message}"
+    );
+    assert!(message.contains("Stokes solve failed"), "{message}");
+    let s = summary(&out);
+    assert_eq!(s["status"], "failed");
+    assert!(s["message"].as_str().unwrap().contains("step 1"));
+    assert_eq!(s["steps"], 0);
+    let checkpoint: serde_json::Value =
+        serde_json::from_str(&read(&out.join("checkpoint.json"))).unwrap();
+    assert_eq!(checkpoint["progress"]["step"], 0);
+    assert_eq!(series_rows(&out).1.len(), 0);
+
+    // A set-up failure (no mesh meets the quality bar) also exits 1.
+    let out = dir.join("setup");
+    let result = run_tiny(
+        &out,
+        &[
+            "--set",
+            "run.strain=0.1",
+            "--set",
+            "mesh.min_quality=0.9",
+            "--set",
+            "mesh.remesh_quality=0.9",
+        ],
+    );
+    expect_code(&result, 1);
+    assert!(stderr(&result).contains("step 0"));
+    assert_eq!(summary(&out)["status"], "failed");
+    std::fs::remove_dir_all(dir).unwrap();
+}
