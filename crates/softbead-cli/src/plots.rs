@@ -76,17 +76,19 @@ pub fn write_plots(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
             .filter(|(x, y)| x.is_finite() && y.is_finite())
             .collect();
         let target = dir.join(plot.file);
-        // The encoder picks the format from the extension: keep `.png` last.
-        let partial = dir.join(format!(
-            ".{}.partial.png",
-            plot.file.trim_end_matches(".png")
-        ));
+        let partial = dir.join(partial_name(plot.file));
         draw(&partial, plot, &points, text)
             .map_err(|e| format!("cannot draw {}: {e}", target.display()))?;
         std::fs::rename(&partial, &target)
             .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
     }
     Ok(())
+}
+
+/// The name a plot is drawn under before it is renamed to `file` (the
+/// encoder picks the format from the extension, so `.png` stays last).
+pub fn partial_name(file: &str) -> String {
+    format!(".{}.partial.png", file.trim_end_matches(".png"))
 }
 
 /// A range around `[lo, hi]` with a margin, never empty.

@@ -30,10 +30,12 @@ impl Progress {
             Progress::Quiet
         } else if std::io::stderr().is_terminal() {
             let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+            // The bar takes the width left, so the line never wraps.
             let style = ProgressStyle::with_template(
-                "{bar:30} step {pos}/{len}  {msg}  elapsed {elapsed}  ETA {eta}",
+                "step {pos}/{len}  {msg}  [{wide_bar}]  {elapsed} ETA {eta}",
             )
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> ");
             bar.set_style(style);
             bar.set_position(first);
             bar.reset_eta();
@@ -49,12 +51,12 @@ impl Progress {
         }
     }
 
-    /// A line for people (above the bar, if any).
+    /// A line for people on standard output (above the bar, if any).
     pub fn note(&self, text: &str) {
         match self {
             Progress::Quiet => {}
             Progress::Plain { .. } => println!("{text}"),
-            Progress::Bar(bar) => bar.println(text),
+            Progress::Bar(bar) => bar.suspend(|| println!("{text}")),
         }
     }
 

@@ -62,11 +62,7 @@ pub struct RunArgs {
     out: Option<PathBuf>,
     /// Override a config key, e.g. `--set particle.capillary=0.2` (a TOML value;
     /// a bare word is a string). Repeatable.
-    #[arg(
-        long = "set",
-        value_name = "SECTION.KEY=VALUE",
-        allow_hyphen_values = true
-    )]
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     set: Vec<String>,
     /// Use --out even if it holds files (the files a run writes are replaced;
     /// others are left alone).
@@ -83,11 +79,7 @@ pub struct ResumeArgs {
     dir: PathBuf,
     /// Change a `[run]` key that does not alter the computed steps:
     /// run.strain, run.output_every, run.steady_tolerance, run.stop_when_steady.
-    #[arg(
-        long = "set",
-        value_name = "SECTION.KEY=VALUE",
-        allow_hyphen_values = true
-    )]
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     set: Vec<String>,
     /// Print nothing but errors.
     #[arg(long, short)]
@@ -184,14 +176,19 @@ fn input(e: config::ConfigError) -> CliError {
 
 /// Installs the SIGINT/SIGTERM handler: the first signal asks the loop to stop
 /// after the current step, a second one exits at once.
-fn stop_flag() -> Arc<AtomicBool> {
+fn stop_flag(quiet: bool) -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let handler_flag = Arc::clone(&flag);
     // Fails only if a handler is already installed (not in this program).
     let _ = ctrlc::set_handler(move || {
         if handler_flag.swap(true, Ordering::SeqCst) {
-            eprintln!("softbead: second interrupt, stopping now (the last checkpoint is kept)");
+            if !quiet {
+                eprintln!("softbead: second interrupt, stopping now (the last checkpoint is kept)");
+            }
             std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+        if quiet {
+            return;
         }
         eprintln!(
             "softbead: interrupt: finishing the current step, then writing a checkpoint \
@@ -228,7 +225,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
             config.run.strain, config.run.dt
         ));
     }
-    let stop = stop_flag();
+    let stop = stop_flag(args.quiet);
     let started = Instant::now();
     let sim = match Simulation::new(params.clone()) {
         Ok(sim) => sim,
@@ -332,12 +329,20 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
              continuation agrees with an uninterrupted run to the solver tolerance, not bit for bit",
         );
     }
+    if (total as f64 * dt - config.run.strain).abs() > 1e-9 * config.run.strain {
+        progress.note(&format!(
+            "note: run.strain = {} is not a whole number of steps of {dt}; the run ends at \
+             strain {}",
+            config.run.strain,
+            total as f64 * dt
+        ));
+    }
+    let (series, rows) = Series::truncate_and_open(&dir, start)?;
     if !args.set.is_empty() {
         rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
     }
-    let (series, rows) = Series::truncate_and_open(&dir, start)?;
     rundir::remove_outputs_from(&dir, checkpoint.progress.fields.len())?;
-    let stop = stop_flag();
+    let stop = stop_flag(args.quiet);
     let mut sim = Simulation::from_state(params, checkpoint.state).map_err(|e| {
         CliError::Failed(format!(
             "rebuilding the simulation from {} (step {start}): {e}",

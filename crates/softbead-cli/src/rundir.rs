@@ -143,6 +143,9 @@ fn clear_run_files(dir: &Path) -> Result<(), CliError> {
             remove_if_present(&path)?;
         }
     }
+    for plot in PLOT_FILES {
+        remove_if_present(&dir.join(crate::plots::partial_name(plot)))?;
+    }
     remove_outputs_from(dir, 0)
 }
 
