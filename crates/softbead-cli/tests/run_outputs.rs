@@ -112,6 +112,8 @@ fn a_tiny_run_writes_every_file() {
     let surface_pvd = read(&out.join("surface.pvd"));
     assert_eq!(surface_pvd.matches("<DataSet").count(), 3);
 
+    check_fields(&read(&out.join("fields/fields_0002.vtu")));
+
     for plot in ["D.png", "theta.png", "yc.png"] {
         assert!(is_png(&out.join(plot)), "{plot}");
     }
@@ -121,6 +123,50 @@ fn a_tiny_run_writes_every_file() {
         assert!(!name.ends_with(".tmp") && !name.starts_with('.'), "{name}");
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// The last volume file of the tiny run: the walls move with ±H/2 = ±2, B is
+/// the identity and τ zero in the matrix, the particle is strained.
+fn check_fields(text: &str) {
+    let vtu = softbead::io::vtu_read::VtuFile::parse(text).unwrap();
+    assert!((vtu.time().unwrap() - 0.25).abs() < 1e-14);
+    let velocity = vtu.point_array("velocity").unwrap();
+    let b = vtu.point_array("left_cauchy_green").unwrap();
+    let tau = vtu.point_array("particle_stress").unwrap();
+    let pressure = vtu.point_array("pressure").unwrap();
+    assert_eq!((b.num_components, tau.num_components), (6, 6));
+    assert_eq!(pressure.num_tuples(), vtu.points.len());
+    let mut on_walls = 0;
+    for (i, x) in vtu.points.iter().enumerate() {
+        if (x[1].abs() - 2.0).abs() < 1e-9 {
+            on_walls += 1;
+            let u = velocity.tuple(i);
+            assert!(
+                (u[0] - x[1]).abs() < 1e-9 && u[1].abs() < 1e-9,
+                "{u:?} at {x:?}"
+            );
+        }
+    }
+    assert!(on_walls > 0);
+    let subdomain = vtu.cell_array("subdomain").unwrap();
+    let mut max_shear = 0.0f64;
+    for c in 0..vtu.num_cells() {
+        for &p in vtu.cell(c) {
+            let (bp, tp) = (b.tuple(p as usize), tau.tuple(p as usize));
+            if subdomain.values[c] == 0.0 {
+                assert_eq!(bp, [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
+                assert_eq!(tp, [0.0; 6]);
+            } else {
+                // τ = G_p (B − I) with G_p = 1/Ca = 10; VTK order xx yy zz xy yz xz.
+                for k in 0..6 {
+                    let identity = if k < 3 { 1.0 } else { 0.0 };
+                    assert!((tp[k] - 10.0 * (bp[k] - identity)).abs() < 1e-9);
+                }
+                max_shear = max_shear.max(bp[3]);
+            }
+        }
+    }
+    assert!(max_shear > 0.05, "B_xy at most {max_shear}");
 }
 
 #[test]
