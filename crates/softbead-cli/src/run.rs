@@ -256,6 +256,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         times: serde_json::Value::Null,
         wall_s: 0.0,
         sessions: 0,
+        output_pending: false,
     };
     let mut driver = Driver::new(
         dir,
@@ -341,7 +342,17 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
     if !args.set.is_empty() {
         rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
     }
-    rundir::remove_outputs_from(&dir, checkpoint.progress.fields.len())?;
+    let mut book = checkpoint.progress;
+    // A run complete at its checkpoint keeps its final outputs (recomputing
+    // nothing, there would be no flow field to write them again).
+    let complete = (total == start)
+        .then(|| rundir::read_outputs(&dir))
+        .flatten()
+        .filter(|(fields, _)| fields.last().map(|e| e.strain) == Some(start as f64 * dt));
+    match complete {
+        Some((fields, surface)) => (book.fields, book.surface) = (fields, surface),
+        None => rundir::remove_outputs_from(&dir, book.fields.len())?,
+    }
     let stop = stop_flag(args.quiet);
     let mut sim = Simulation::from_state(params, checkpoint.state).map_err(|e| {
         CliError::Failed(format!(
@@ -349,22 +360,14 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
             dir.join(rundir::CHECKPOINT_FILE).display()
         ))
     })?;
-    sim.times = serde_json::from_value(checkpoint.progress.times.clone()).map_err(|e| {
+    sim.times = serde_json::from_value(book.times.clone()).map_err(|e| {
         CliError::Input(format!(
             "{}: bad stage times: {e}",
             dir.join(rundir::CHECKPOINT_FILE).display()
         ))
     })?;
     let mut driver = Driver::new(
-        dir,
-        config,
-        sim,
-        series,
-        rows,
-        checkpoint.progress,
-        progress,
-        stop,
-        started,
+        dir, config, sim, series, rows, book, progress, stop, started,
     );
     driver.outputs.write_indexes()?;
     driver.setup_s = started.elapsed().as_secs_f64();
@@ -425,6 +428,8 @@ struct Driver {
     steady: Option<SeriesRow>,
     /// Steps completed.
     completed: u64,
+    /// An output waits for the next step's flow field.
+    output_pending: bool,
 }
 
 impl Driver {
@@ -464,6 +469,7 @@ impl Driver {
             window,
             steady,
             completed: sim_step,
+            output_pending: book.output_pending,
         }
     }
 
@@ -517,8 +523,13 @@ impl Driver {
                 ));
             }
             let s = self.step_number();
-            if is_output_step(s, dt, output_every) {
-                self.output()?;
+            if is_output_step(s, dt, output_every) || self.output_pending {
+                // After a remesh the new mesh has no velocity yet: the output
+                // then waits one step for it (at that step's strain).
+                self.output_pending = self.sim.fields.is_none();
+                if !self.output_pending {
+                    self.output()?;
+                }
             }
             if s % checkpoint_every == 0 {
                 self.checkpoint(true)?;
@@ -598,6 +609,7 @@ impl Driver {
             times: serde_json::to_value(self.sim.times).expect("stage times serialise"),
             wall_s: self.wall_s(),
             sessions: self.sessions,
+            output_pending: self.output_pending,
         };
         rundir::write_checkpoint(&self.dir, &book, &self.sim.params, &self.sim.state)?;
         self.last_checkpoint = (book.step, exact_restart);

@@ -369,6 +369,10 @@ impl Outputs {
     /// matrix), and the cell field `subdomain`. Symmetric tensors in VTK's
     /// component order xx, yy, zz, xy, yz, xz. Surface: `velocity`, and the
     /// particle side's `pressure` and `particle_stress`.
+    ///
+    /// Velocity and pressure are those of the state's last Stokes solve; a
+    /// state without one (just remeshed, or just read from a checkpoint) is
+    /// written without them rather than with zeros.
     pub fn write(&mut self, sim: &Simulation, strain: f64) -> Result<(), CliError> {
         let mesh = &sim.state.mesh;
         let remeshes = sim.state.num_remeshes;
@@ -377,6 +381,7 @@ impl Outputs {
         }
         let (_, volume, surface) = self.layouts.as_ref().expect("built above");
         let index = self.fields.len();
+        let flow = sim.fields.is_some();
         let velocity = sim.node_velocity();
         let stress = sim.particle_stress();
         let b = &sim.state.left_cauchy_green;
@@ -390,10 +395,13 @@ impl Outputs {
         let fields_name = format!("{FIELDS_DIR}/fields_{index:04}.vtu");
         let path = self.dir.join(&fields_name);
         let mut writer = VtuWriter::new(volume, mesh);
+        writer.time(strain);
+        if flow {
+            writer
+                .point_field("velocity", |n| velocity[n as usize])
+                .point_field_by_subdomain("pressure", |n, s| [sim.node_pressure(n, s)]);
+        }
         writer
-            .time(strain)
-            .point_field("velocity", |n| velocity[n as usize])
-            .point_field_by_subdomain("pressure", |n, s| [sim.node_pressure(n, s)])
             .point_field_by_subdomain("particle_stress", |n, s| {
                 on_particle(&stress, n, s, [0.0; 6])
             })
@@ -406,13 +414,15 @@ impl Outputs {
         let path = self.dir.join(&surface_name);
         let particle = Subdomain::Particle;
         let mut writer = SurfaceWriter::new(surface, mesh);
-        writer
-            .time(strain)
-            .point_field("velocity", |n| velocity[n as usize])
-            .point_field("pressure", |n| [sim.node_pressure(n, particle)])
-            .point_field("particle_stress", |n| {
-                on_particle(&stress, n, particle, [0.0; 6])
-            });
+        writer.time(strain);
+        if flow {
+            writer
+                .point_field("velocity", |n| velocity[n as usize])
+                .point_field("pressure", |n| [sim.node_pressure(n, particle)]);
+        }
+        writer.point_field("particle_stress", |n| {
+            on_particle(&stress, n, particle, [0.0; 6])
+        });
         write_atomic(&path, |w| writer.write(w)).map_err(|e| io_error("write", &path, e))?;
 
         self.fields.push(OutputEntry {
@@ -438,6 +448,33 @@ impl Outputs {
         }
         Ok(())
     }
+}
+
+/// The outputs listed in `fields.pvd` and `surface.pvd`, if both parse, list
+/// the same strains and name files that exist.
+pub fn read_outputs(dir: &Path) -> Option<(Vec<OutputEntry>, Vec<OutputEntry>)> {
+    let read = |name: &str| -> Option<Vec<OutputEntry>> {
+        let index = PvdIndex::parse(&fs::read_to_string(dir.join(name)).ok()?).ok()?;
+        let entries: Vec<OutputEntry> = index
+            .entries()
+            .iter()
+            .map(|e| OutputEntry {
+                strain: e.time,
+                file: e.file.clone(),
+            })
+            .collect();
+        entries
+            .iter()
+            .all(|e| dir.join(&e.file).is_file())
+            .then_some(entries)
+    };
+    let (fields, surface) = (read(FIELDS_PVD)?, read(SURFACE_PVD)?);
+    let same_times = fields.len() == surface.len()
+        && fields
+            .iter()
+            .zip(&surface)
+            .all(|(a, b)| a.strain == b.strain);
+    same_times.then_some((fields, surface))
 }
 
 /// `[xx, yy, zz, xy, xz, yz]` (the library's order) → VTK's `[xx, yy, zz, xy, yz, xz]`.
@@ -471,6 +508,11 @@ pub struct Bookkeeping {
     pub wall_s: f64,
     /// Sessions (a run plus its resumes) up to this one.
     pub sessions: u32,
+    /// An output is due but waits for the next step's flow field (the step
+    /// that reached it ended in a remesh, which leaves no velocity on the new
+    /// mesh).
+    #[serde(default)]
+    pub output_pending: bool,
 }
 
 #[derive(Serialize)]

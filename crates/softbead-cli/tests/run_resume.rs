@@ -180,3 +180,62 @@ fn a_failed_step_exits_one_naming_the_step_and_keeps_the_checkpoint() {
     assert_eq!(summary(&out)["status"], "failed");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn resuming_a_run_complete_at_its_checkpoint_keeps_its_outputs() {
+    let dir = scratch("complete");
+    let out = dir.join("run");
+    // 8 steps: the last checkpoint is the last step.
+    expect_code(&run_tiny(&out, &["--set", "run.strain=0.16"]), 0);
+    let before: Vec<Vec<u8>> = ["series.csv", "fields.pvd", "fields/fields_0001.vtu"]
+        .iter()
+        .map(|f| std::fs::read(out.join(f)).unwrap())
+        .collect();
+    let result = softbead()
+        .args(["resume", "--quiet"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    expect_code(&result, 0);
+    for (f, bytes) in ["series.csv", "fields.pvd", "fields/fields_0001.vtu"]
+        .iter()
+        .zip(before)
+    {
+        assert_eq!(std::fs::read(out.join(f)).unwrap(), bytes, "{f} changed");
+    }
+    let s = summary(&out);
+    assert_eq!(s["status"], "finished");
+    assert_eq!(s["sessions"], 2);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Every fields file carries the flow, even when the output falls on a step
+/// that ended in a remesh (the new mesh has no velocity until the next step).
+#[test]
+fn an_output_due_at_a_remesh_still_has_the_velocity() {
+    let dir = scratch("remesh-output");
+    let probe = dir.join("probe");
+    expect_code(&run_tiny(&probe, &["--set", "run.strain=1.0"]), 0);
+    let (header, rows) = series_rows(&probe);
+    let col = header.iter().position(|h| h == "remeshes").unwrap();
+    let remesh_step = rows
+        .iter()
+        .position(|r| r[col] != "0")
+        .expect("the tiny case no longer remeshes before strain 1: pick a case that does")
+        + 1;
+    let out = dir.join("run");
+    let every = format!("run.output_every={}", remesh_step as f64 * 0.02);
+    let end = format!("run.strain={}", (remesh_step + 3) as f64 * 0.02);
+    expect_code(&run_tiny(&out, &["--set", &every, "--set", &end]), 0);
+    let vtu =
+        softbead::io::vtu_read::VtuFile::parse(&read(&out.join("fields/fields_0000.vtu"))).unwrap();
+    let time = vtu.time().unwrap();
+    let due = remesh_step as f64 * 0.02;
+    assert!(
+        time == due || time == (remesh_step + 1) as f64 * 0.02,
+        "output at {time}, due at {due}"
+    );
+    let velocity = vtu.point_array("velocity").expect("no velocity");
+    assert!(velocity.values.iter().any(|&u| u.abs() > 0.5));
+    std::fs::remove_dir_all(dir).unwrap();
+}
