@@ -55,8 +55,8 @@ impl Progress {
     pub fn note(&self, text: &str) {
         match self {
             Progress::Quiet => {}
-            Progress::Plain { .. } => println!("{text}"),
-            Progress::Bar(bar) => bar.suspend(|| println!("{text}")),
+            Progress::Plain { .. } => say(text),
+            Progress::Bar(bar) => bar.suspend(|| say(text)),
         }
     }
 
@@ -82,12 +82,12 @@ impl Progress {
                     let done = step.saturating_sub(*first).max(1) as f64;
                     let elapsed = started.elapsed().as_secs_f64();
                     let eta = elapsed / done * total.saturating_sub(step) as f64;
-                    println!(
+                    say(&format!(
                         "step {step}/{total}  strain {strain:.3}  D {d:.5}  theta {theta_deg:.2}  \
                          elapsed {}  ETA {}",
                         clock(elapsed),
                         clock(eta)
-                    );
+                    ));
                 }
             }
         }
@@ -99,6 +99,13 @@ impl Progress {
             bar.finish_and_clear();
         }
     }
+}
+
+/// One line on standard output; a closed pipe (`softbead run | head`) must
+/// not stop the run, so write errors are ignored.
+fn say(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{text}");
 }
 
 /// Which twentieth of the run `step` completes.

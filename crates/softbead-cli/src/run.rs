@@ -7,7 +7,8 @@
 //! every `run.output_every` strain units (and at the end) it writes the VTU
 //! fields and redraws the plots; every `run.checkpoint_every` steps (and at
 //! step 0) it writes `checkpoint.json` and a `summary.json` with status
-//! "running".
+//! "running". An output due at a step that ended in a remesh waits one step,
+//! for the flow on the new mesh (the file records its actual strain).
 //!
 //! **Restarts are exact.** The Stokes factorisation is renewed at the same
 //! steps as the checkpoints (`Parameters::refactor_every =
@@ -180,19 +181,20 @@ fn stop_flag(quiet: bool) -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let handler_flag = Arc::clone(&flag);
     // Fails only if a handler is already installed (not in this program).
+    let tell = move |text: &str| {
+        if !quiet {
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "softbead: {text}");
+        }
+    };
     let _ = ctrlc::set_handler(move || {
         if handler_flag.swap(true, Ordering::SeqCst) {
-            if !quiet {
-                eprintln!("softbead: second interrupt, stopping now (the last checkpoint is kept)");
-            }
+            tell("second interrupt, stopping now (the last checkpoint is kept)");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
-        if quiet {
-            return;
-        }
-        eprintln!(
-            "softbead: interrupt: finishing the current step, then writing a checkpoint \
-             (interrupt again to stop at once)"
+        tell(
+            "interrupt: finishing the current step, then writing a checkpoint (interrupt again \
+             to stop at once)",
         );
     });
     flag
@@ -247,6 +249,12 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
             )));
         }
     };
+    progress.note(&format!(
+        "mesh: {} cells, {} Stokes dofs; {total} steps of {dt} (set-up {})",
+        sim.state.mesh.num_cells(),
+        sim.num_dofs(),
+        clock(started.elapsed().as_secs_f64())
+    ));
     let series = Series::create(&dir)?;
     let book = Bookkeeping {
         step: 0,
