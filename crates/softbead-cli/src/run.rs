@@ -201,10 +201,13 @@ fn stop_flag(quiet: bool) -> Arc<AtomicBool> {
 }
 
 /// `softbead run`.
+/// The built-in default case: `cases/default.toml` (a quick, coarse run).
+pub const DEFAULT_CASE: &str = include_str!("../../../cases/default.toml");
+
 pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
     let config = match &args.config {
         Some(path) => config::resolve_file(path, &args.set),
-        None => config::resolve("", BUILT_IN_SOURCE, &args.set),
+        None => config::resolve(DEFAULT_CASE, BUILT_IN_SOURCE, &args.set),
     }
     .map_err(input)?;
     let mut params = parameters(&config)?;

@@ -22,7 +22,7 @@
 
 mod step;
 
-pub use step::{Simulation, SimulationError, StepReport};
+pub use step::{Simulation, SimulationError, StageTimes, StepReport};
 
 use crate::fem::stokes_solver::StokesSolverKind;
 use crate::mesh::mesher::MeshSizes;
