@@ -36,14 +36,24 @@ impl SparsityPattern {
             debug_assert!(r.last().is_none_or(|&c| (c as usize) < ncols));
             col_idx.extend_from_slice(&r);
         }
-        SparsityPattern { nrows: row_ptr.len() - 1, ncols, row_ptr, col_idx }
+        SparsityPattern {
+            nrows: row_ptr.len() - 1,
+            ncols,
+            row_ptr,
+            col_idx,
+        }
     }
 
     /// A pattern from raw arrays (columns must be sorted and unique in each row).
     pub fn from_raw(nrows: usize, ncols: usize, row_ptr: Vec<usize>, col_idx: Vec<u32>) -> Self {
         assert_eq!(row_ptr.len(), nrows + 1);
         assert_eq!(*row_ptr.last().unwrap(), col_idx.len());
-        SparsityPattern { nrows, ncols, row_ptr, col_idx }
+        SparsityPattern {
+            nrows,
+            ncols,
+            row_ptr,
+            col_idx,
+        }
     }
 
     /// Number of rows.
@@ -121,7 +131,10 @@ impl CsrMatrix {
     /// The identity of size `n`.
     pub fn identity(n: usize) -> Self {
         let pattern = SparsityPattern::from_raw(n, n, (0..=n).collect(), (0..n as u32).collect());
-        CsrMatrix { pattern: Arc::new(pattern), values: vec![1.0; n] }
+        CsrMatrix {
+            pattern: Arc::new(pattern),
+            values: vec![1.0; n],
+        }
     }
 
     /// The sparsity pattern.
@@ -162,13 +175,18 @@ impl CsrMatrix {
 
     /// Entry `(i, j)` (zero if not stored).
     pub fn get(&self, i: usize, j: usize) -> f64 {
-        self.pattern.position(i, j as u32).map_or(0.0, |k| self.values[k])
+        self.pattern
+            .position(i, j as u32)
+            .map_or(0.0, |k| self.values[k])
     }
 
     /// `A[i, j] += v`; panics if `(i, j)` is not in the pattern.
     #[inline]
     pub fn add(&mut self, i: usize, j: u32, v: f64) {
-        let k = self.pattern.position(i, j).expect("entry outside the sparsity pattern");
+        let k = self
+            .pattern
+            .position(i, j)
+            .expect("entry outside the sparsity pattern");
         self.values[k] += v;
     }
 
@@ -206,7 +224,95 @@ impl CsrMatrix {
             }
         }
         let pattern = SparsityPattern::from_raw(n, m, row_ptr, col_idx);
-        CsrMatrix { pattern: Arc::new(pattern), values }
+        CsrMatrix {
+            pattern: Arc::new(pattern),
+            values,
+        }
+    }
+
+    /// The product `A B`, threaded over the rows of `A` (Gustavson's row-by-row
+    /// algorithm with a dense accumulator per thread; columns sorted).
+    pub fn matmul(&self, b: &CsrMatrix) -> CsrMatrix {
+        assert_eq!(self.ncols(), b.nrows(), "inner dimensions differ");
+        let (m, n) = (self.nrows(), b.ncols());
+        assert!(m < u32::MAX as usize && n <= u32::MAX as usize);
+        const ROWS: usize = 256;
+        let num_tasks = m.div_ceil(ROWS);
+        struct Accumulator {
+            marker: Vec<u32>,
+            acc: Vec<f64>,
+            cols: Vec<u32>,
+        }
+        // Each task yields (row lengths, columns, values) for its rows, in order.
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<f64>)> = (0..num_tasks)
+            .into_par_iter()
+            .map_init(
+                || Accumulator {
+                    marker: vec![u32::MAX; n],
+                    acc: vec![0.0; n],
+                    cols: Vec::new(),
+                },
+                |st, t| {
+                    let rows = t * ROWS..((t + 1) * ROWS).min(m);
+                    let mut lens = Vec::with_capacity(rows.len());
+                    let mut out_c = Vec::new();
+                    let mut out_v = Vec::new();
+                    for i in rows {
+                        st.cols.clear();
+                        let (ac, av) = self.row(i);
+                        for (&k, &aik) in ac.iter().zip(av) {
+                            let (bc, bv) = b.row(k as usize);
+                            for (&j, &bkj) in bc.iter().zip(bv) {
+                                let ju = j as usize;
+                                if st.marker[ju] != i as u32 {
+                                    st.marker[ju] = i as u32;
+                                    st.acc[ju] = aik * bkj;
+                                    st.cols.push(j);
+                                } else {
+                                    st.acc[ju] += aik * bkj;
+                                }
+                            }
+                        }
+                        st.cols.sort_unstable();
+                        lens.push(st.cols.len());
+                        out_c.extend_from_slice(&st.cols);
+                        out_v.extend(st.cols.iter().map(|&j| st.acc[j as usize]));
+                    }
+                    (lens, out_c, out_v)
+                },
+            )
+            .collect();
+        let mut row_ptr = Vec::with_capacity(m + 1);
+        row_ptr.push(0);
+        for (lens, _, _) in &parts {
+            for &l in lens {
+                row_ptr.push(row_ptr.last().unwrap() + l);
+            }
+        }
+        let nnz = *row_ptr.last().unwrap();
+        let mut col_idx = vec![0u32; nnz];
+        let mut values = vec![0.0; nnz];
+        let mut slices = Vec::with_capacity(parts.len());
+        let (mut rc, mut rv) = (&mut col_idx[..], &mut values[..]);
+        for (_, c, _) in &parts {
+            let (hc, tc) = rc.split_at_mut(c.len());
+            let (hv, tv) = rv.split_at_mut(c.len());
+            slices.push((hc, hv));
+            rc = tc;
+            rv = tv;
+        }
+        slices
+            .into_par_iter()
+            .zip(parts.par_iter())
+            .for_each(|((hc, hv), (_, c, v))| {
+                hc.copy_from_slice(c);
+                hv.copy_from_slice(v);
+            });
+        let pattern = SparsityPattern::from_raw(m, n, row_ptr, col_idx);
+        CsrMatrix {
+            pattern: Arc::new(pattern),
+            values,
+        }
     }
 
     /// `y = A x`, threaded over rows.
@@ -216,13 +322,16 @@ impl CsrMatrix {
         let rp = &self.pattern.row_ptr;
         let ci = &self.pattern.col_idx;
         let va = &self.values;
-        y.par_iter_mut().with_min_len(1024).enumerate().for_each(|(i, yi)| {
-            let mut s = 0.0;
-            for k in rp[i]..rp[i + 1] {
-                s += va[k] * x[ci[k] as usize];
-            }
-            *yi = s;
-        });
+        y.par_iter_mut()
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(i, yi)| {
+                let mut s = 0.0;
+                for k in rp[i]..rp[i + 1] {
+                    s += va[k] * x[ci[k] as usize];
+                }
+                *yi = s;
+            });
     }
 
     /// `A x` as a new vector.
@@ -256,7 +365,8 @@ mod tests {
 
     #[test]
     fn triplets_sum_and_transpose() {
-        let a = CsrMatrix::from_triplets(2, 3, &[(0, 2, 1.0), (1, 0, 2.0), (0, 2, 3.0), (1, 1, -1.0)]);
+        let a =
+            CsrMatrix::from_triplets(2, 3, &[(0, 2, 1.0), (1, 0, 2.0), (0, 2, 3.0), (1, 1, -1.0)]);
         assert_eq!(a.get(0, 2), 4.0);
         assert_eq!(a.nnz(), 3);
         let t = a.transpose();
@@ -264,5 +374,46 @@ mod tests {
         assert_eq!(t.get(2, 0), 4.0);
         assert_eq!(t.get(0, 1), 2.0);
         assert_eq!(a.mul_vec(&[1.0, 2.0, 3.0]), vec![12.0, 0.0]);
+    }
+
+    #[test]
+    fn matmul_matches_dense_product() {
+        let a = CsrMatrix::from_triplets(
+            3,
+            4,
+            &[
+                (0, 0, 1.0),
+                (0, 3, 2.0),
+                (1, 1, -1.0),
+                (2, 0, 3.0),
+                (2, 2, 4.0),
+            ],
+        );
+        let b = CsrMatrix::from_triplets(
+            4,
+            2,
+            &[
+                (0, 1, 5.0),
+                (1, 0, 2.0),
+                (2, 0, 1.0),
+                (3, 0, -1.0),
+                (3, 1, 1.0),
+            ],
+        );
+        let c = a.matmul(&b);
+        let dense = |m: &CsrMatrix| {
+            (0..m.nrows())
+                .map(|i| (0..m.ncols()).map(|j| m.get(i, j)).collect::<Vec<_>>())
+                .collect::<Vec<_>>()
+        };
+        let (da, db) = (dense(&a), dense(&b));
+        for i in 0..3 {
+            for j in 0..2 {
+                let e: f64 = (0..4).map(|k| da[i][k] * db[k][j]).sum();
+                assert_eq!(c.get(i, j), e);
+            }
+            assert!(c.pattern().row(i).windows(2).all(|w| w[0] < w[1]));
+        }
+        assert_eq!(c.nnz(), 5); // row 1 has one entry: (1, 0)
     }
 }

@@ -4,9 +4,16 @@
 
 pub mod amg;
 pub mod csr;
+mod kernels;
 pub mod krylov;
+pub mod ops;
+#[cfg(test)]
+mod test_problems;
+mod vec_ops;
 
+pub use amg::{Amg, AmgParams, NearNullSpace};
 pub use csr::{CsrMatrix, SparsityPattern};
+pub use krylov::{SolveError, SolveStats, SolverControl};
 
 /// Anything that maps a vector to a vector: matrices, preconditioners, solvers.
 pub trait LinearOperator: Sync {
