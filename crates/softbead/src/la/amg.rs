@@ -52,6 +52,10 @@ pub struct AmgParams {
     /// Strength threshold `θ`: `j` is a strong neighbour of `i` if
     /// `|a_ij| ≥ θ √(|a_ii a_jj|)`; default `0.08`, range `[0, 1)`.
     pub strength_threshold: f64,
+    /// Factor applied to `θ` per level, `θ_l = θ · decay^l` (Vaněk et al. halve it,
+    /// since coarse operators have wider, weaker-looking stencils); default `0.5`,
+    /// range `(0, 1]`.
+    pub strength_decay: f64,
     /// Smooth the prolongator with the filtered matrix (weak entries lumped onto
     /// the diagonal) rather than `A`; sparser coarse levels. Default `true`.
     pub filter_weak_connections: bool,
@@ -65,7 +69,7 @@ pub struct AmgParams {
     /// Degree of the Chebyshev smoother (matrix sweeps per smoothing); default `2`.
     pub smoother_degree: usize,
     /// Ratio `λ_max / λ_min` of the interval the Chebyshev smoother damps;
-    /// default `20`, range `> 1`.
+    /// default `10`, range `> 1`.
     pub smoother_eig_ratio: f64,
     /// Lanczos steps to estimate `λ_max(D⁻¹A)` per level; default `12`.
     pub lanczos_steps: usize,
@@ -75,12 +79,13 @@ impl Default for AmgParams {
     fn default() -> Self {
         AmgParams {
             strength_threshold: 0.08,
+            strength_decay: 0.5,
             filter_weak_connections: true,
             prolongator_damping: 4.0 / 3.0,
             max_coarse_size: 1000,
             max_levels: 25,
             smoother_degree: 2,
-            smoother_eig_ratio: 20.0,
+            smoother_eig_ratio: 10.0,
             lanczos_steps: 12,
         }
     }
@@ -520,14 +525,11 @@ impl<'p> Builder<'p> {
             }
         };
         let mut m = b.len() / n.max(1);
+        let mut theta = self.params.strength_threshold;
         while levels.len() + 1 < self.params.max_levels && a.nrows() > self.params.max_coarse_size {
             let t = Instant::now();
-            let (graph, filtered) = strength(
-                &a,
-                block,
-                self.params.strength_threshold,
-                self.params.filter_weak_connections,
-            );
+            let (graph, filtered) = strength(&a, block, theta, self.params.filter_weak_connections);
+            theta *= self.params.strength_decay;
             let (agg, num_agg) = aggregate(&graph);
             self.timings.aggregation += t.elapsed();
             if num_agg == 0 || num_agg * m >= a.nrows() {
@@ -812,8 +814,8 @@ fn aggregate(g: &StrengthGraph) -> (Vec<u32>, usize) {
     }
     // Phase 2: free nodes join the phase-1 aggregate they are most strongly tied to.
     let phase1 = agg.clone();
-    for i in 0..n {
-        if agg[i] != UNAGGREGATED {
+    for (i, ai) in agg.iter_mut().enumerate() {
+        if *ai != UNAGGREGATED {
             continue;
         }
         let (nb, w) = g.neighbours(i);
@@ -824,7 +826,7 @@ fn aggregate(g: &StrengthGraph) -> (Vec<u32>, usize) {
                 best = (a, wij);
             }
         }
-        agg[i] = best.0;
+        *ai = best.0;
     }
     // Phase 3: the rest aggregate with their free neighbours; a node left alone
     // joins its strongest neighbour's aggregate instead of staying a singleton.
@@ -1126,12 +1128,100 @@ mod tests {
             let a = laplace_7pt(n, |_| 1.0);
             let amg = Amg::from_matrix(&a, &AmgParams::default());
             let s = amg.stats();
-            assert!(s.operator_complexity < 1.6, "{s}");
+            assert!(s.operator_complexity < 1.8, "{s}");
             its.push(pcg_iterations(&a, &amg, 1e-8));
             eprintln!("n = {n}³: {} iterations\n{s}", its.last().unwrap());
         }
-        assert!(its.iter().all(|&k| k <= 20), "{its:?}");
-        assert!(its[2] <= its[0] + 6, "{its:?}");
+        assert!(its.iter().all(|&k| k <= 15), "{its:?}");
+        assert!(its[2] <= its[0] + 4, "{its:?}");
+    }
+
+    #[test]
+    fn amg_pcg_on_p1_and_p2_finite_element_laplacians() {
+        let mut its = Vec::new();
+        for (p2, n) in [(false, 16), (false, 32), (true, 8), (true, 16)] {
+            let g = KuhnGrid { n };
+            let a = if p2 {
+                g.p2_laplacian(|_| 1.0)
+            } else {
+                g.p1_laplacian(|_| 1.0)
+            };
+            let amg = Amg::from_matrix(&a, &AmgParams::default());
+            its.push(pcg_iterations(&a, &amg, 1e-8));
+        }
+        eprintln!("P1 16, 32; P2 8, 16: {its:?}");
+        assert!(its.iter().all(|&k| k <= 15), "{its:?}");
+        // Viscosity ratio 1000 inside a ball, P2.
+        let a = KuhnGrid { n: 16 }.p2_laplacian(sphere_jump(1000.0, 0.3));
+        let amg = Amg::from_matrix(&a, &AmgParams::default());
+        let k = pcg_iterations(&a, &amg, 1e-8);
+        eprintln!("P2 16, jump 1000: {k}");
+        assert!(k <= 20, "{k}");
+    }
+
+    #[test]
+    fn p_multigrid_level_on_top_of_aggregation() {
+        let g = KuhnGrid { n: 16 };
+        let a = g.p2_laplacian(sphere_jump(100.0, 0.3));
+        let p = g.p2_to_p1_prolongator();
+        let amg = Amg::from_matrix_with_prolongator(
+            &a,
+            p,
+            &AmgParams::default(),
+            &NearNullSpace::Constant,
+        );
+        let s = amg.stats();
+        assert_eq!(s.levels[1].rows, g.num_p1());
+        assert!(amg.num_levels() >= 3, "{s}");
+        let k = pcg_iterations(&a, &amg, 1e-8);
+        eprintln!("p-multigrid P2 16, jump 100: {k}\n{s}");
+        assert!(k <= 15, "{k}");
+    }
+
+    #[test]
+    fn vector_problem_with_rigid_body_modes() {
+        // The viscous block ∫ 2μ ε(u):ε(v) of the Stokes system (elasticity-like):
+        // aggregate nodes of 3 unknowns, near null space = 6 rigid-body modes.
+        let g = KuhnGrid { n: 8 };
+        let (k, _, _, _) = g.stokes(|_| 1.0, true);
+        let nu = 3 * g.num_p2();
+        let mut t = Vec::new();
+        for i in 0..nu {
+            let (c, v) = k.row(i);
+            for (&j, &x) in c.iter().zip(v) {
+                if (j as usize) < nu {
+                    t.push((i as u32, j, x));
+                }
+            }
+        }
+        let a = CsrMatrix::from_triplets(nu, nu, &t);
+        let coords = g.p2_coordinates();
+        let mut modes = vec![vec![0.0; nu]; 6];
+        for (i, x) in coords.iter().enumerate() {
+            for c in 0..3 {
+                modes[c][3 * i + c] = 1.0;
+            }
+            let rot = [[-x[1], x[0], 0.0], [0.0, -x[2], x[1]], [x[2], 0.0, -x[0]]];
+            for (r, v) in rot.iter().enumerate() {
+                for c in 0..3 {
+                    modes[3 + r][3 * i + c] = v[c];
+                }
+            }
+        }
+        let params = AmgParams {
+            max_coarse_size: 500,
+            ..Default::default()
+        };
+        let ns = NearNullSpace::Vectors {
+            block_size: 3,
+            vectors: modes,
+        };
+        let amg = Amg::with_near_nullspace(&a, &params, &ns);
+        assert!(amg.num_levels() >= 2);
+        assert_eq!(amg.stats().levels[1].rows % 6, 0);
+        let k = pcg_iterations(&a, &amg, 1e-8);
+        eprintln!("rigid-body modes: {k}\n{}", amg.stats());
+        assert!(k <= 25, "{k}\n{}", amg.stats());
     }
 
     /// Test matrix selected by `TUNE_KIND` (`7pt`, `p1`, `p2`) and `TUNE_N`, with
@@ -1177,74 +1267,33 @@ mod tests {
     fn tune_parameters() {
         let (a, what) = tune_matrix();
         eprintln!("{what}: {} rows, {} nnz", a.nrows(), a.nnz());
-        let base = AmgParams::default();
-        let variants: Vec<(&str, AmgParams)> = vec![
-            ("default", base.clone()),
-            (
-                "deg3",
-                AmgParams {
-                    smoother_degree: 3,
-                    ..base.clone()
-                },
-            ),
-            (
-                "deg4",
-                AmgParams {
-                    smoother_degree: 4,
-                    ..base.clone()
-                },
-            ),
-            (
-                "ratio30",
-                AmgParams {
-                    smoother_eig_ratio: 30.0,
-                    ..base.clone()
-                },
-            ),
-            (
-                "ratio10",
-                AmgParams {
-                    smoother_eig_ratio: 10.0,
-                    ..base.clone()
-                },
-            ),
-            (
-                "nofilter",
-                AmgParams {
-                    filter_weak_connections: false,
-                    ..base.clone()
-                },
-            ),
-            (
-                "theta0",
-                AmgParams {
-                    strength_threshold: 0.0,
-                    ..base.clone()
-                },
-            ),
-            (
-                "theta0.04",
-                AmgParams {
-                    strength_threshold: 0.04,
-                    ..base.clone()
-                },
-            ),
-            (
-                "theta0.15",
-                AmgParams {
-                    strength_threshold: 0.15,
-                    ..base.clone()
-                },
-            ),
-            (
-                "damp1",
-                AmgParams {
-                    prolongator_damping: 1.0,
-                    ..base.clone()
-                },
-            ),
+        type Variant = (&'static str, fn(&mut AmgParams));
+        let variants: Vec<Variant> = vec![
+            ("default", |_| {}),
+            ("deg3", |p| p.smoother_degree = 3),
+            ("deg4", |p| p.smoother_degree = 4),
+            ("ratio30", |p| p.smoother_eig_ratio = 30.0),
+            ("ratio10", |p| p.smoother_eig_ratio = 10.0),
+            ("nofilter", |p| p.filter_weak_connections = false),
+            ("theta0", |p| p.strength_threshold = 0.0),
+            ("theta0.04", |p| p.strength_threshold = 0.04),
+            ("theta0.15", |p| p.strength_threshold = 0.15),
+            ("nodecay", |p| p.strength_decay = 1.0),
+            ("nodecay-deg3", |p| {
+                p.strength_decay = 1.0;
+                p.smoother_degree = 3
+            }),
+            ("damp1", |p| p.prolongator_damping = 1.0),
+            ("ratio10-deg3", |p| {
+                p.smoother_eig_ratio = 10.0;
+                p.smoother_degree = 3
+            }),
+            ("ratio5", |p| p.smoother_eig_ratio = 5.0),
+            ("ratio7", |p| p.smoother_eig_ratio = 7.0),
         ];
-        for (name, p) in variants {
+        for (name, set) in variants {
+            let mut p = AmgParams::default();
+            set(&mut p);
             report(name, &a, || Amg::from_matrix(&a, &p));
         }
     }
@@ -1258,8 +1307,8 @@ mod tests {
             let amg = Amg::from_matrix(&a, &AmgParams::default());
             its.push(pcg_iterations(&a, &amg, 1e-8));
         }
-        eprintln!("jump 1, 1000: {its:?}");
-        assert!(its[1] <= 25 && its[1] <= its[0] + 10, "{its:?}");
+        eprintln!("7-point 40³, jump 1 and 1000: {its:?}");
+        assert!(its[1] <= 20 && its[1] <= its[0] + 6, "{its:?}");
     }
 
     #[test]

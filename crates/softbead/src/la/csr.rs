@@ -36,24 +36,14 @@ impl SparsityPattern {
             debug_assert!(r.last().is_none_or(|&c| (c as usize) < ncols));
             col_idx.extend_from_slice(&r);
         }
-        SparsityPattern {
-            nrows: row_ptr.len() - 1,
-            ncols,
-            row_ptr,
-            col_idx,
-        }
+        SparsityPattern { nrows: row_ptr.len() - 1, ncols, row_ptr, col_idx }
     }
 
     /// A pattern from raw arrays (columns must be sorted and unique in each row).
     pub fn from_raw(nrows: usize, ncols: usize, row_ptr: Vec<usize>, col_idx: Vec<u32>) -> Self {
         assert_eq!(row_ptr.len(), nrows + 1);
         assert_eq!(*row_ptr.last().unwrap(), col_idx.len());
-        SparsityPattern {
-            nrows,
-            ncols,
-            row_ptr,
-            col_idx,
-        }
+        SparsityPattern { nrows, ncols, row_ptr, col_idx }
     }
 
     /// Number of rows.
@@ -131,10 +121,7 @@ impl CsrMatrix {
     /// The identity of size `n`.
     pub fn identity(n: usize) -> Self {
         let pattern = SparsityPattern::from_raw(n, n, (0..=n).collect(), (0..n as u32).collect());
-        CsrMatrix {
-            pattern: Arc::new(pattern),
-            values: vec![1.0; n],
-        }
+        CsrMatrix { pattern: Arc::new(pattern), values: vec![1.0; n] }
     }
 
     /// The sparsity pattern.
@@ -175,18 +162,13 @@ impl CsrMatrix {
 
     /// Entry `(i, j)` (zero if not stored).
     pub fn get(&self, i: usize, j: usize) -> f64 {
-        self.pattern
-            .position(i, j as u32)
-            .map_or(0.0, |k| self.values[k])
+        self.pattern.position(i, j as u32).map_or(0.0, |k| self.values[k])
     }
 
     /// `A[i, j] += v`; panics if `(i, j)` is not in the pattern.
     #[inline]
     pub fn add(&mut self, i: usize, j: u32, v: f64) {
-        let k = self
-            .pattern
-            .position(i, j)
-            .expect("entry outside the sparsity pattern");
+        let k = self.pattern.position(i, j).expect("entry outside the sparsity pattern");
         self.values[k] += v;
     }
 
@@ -224,10 +206,7 @@ impl CsrMatrix {
             }
         }
         let pattern = SparsityPattern::from_raw(n, m, row_ptr, col_idx);
-        CsrMatrix {
-            pattern: Arc::new(pattern),
-            values,
-        }
+        CsrMatrix { pattern: Arc::new(pattern), values }
     }
 
     /// The product `A B`, threaded over the rows of `A` (Gustavson's row-by-row
@@ -322,16 +301,13 @@ impl CsrMatrix {
         let rp = &self.pattern.row_ptr;
         let ci = &self.pattern.col_idx;
         let va = &self.values;
-        y.par_iter_mut()
-            .with_min_len(1024)
-            .enumerate()
-            .for_each(|(i, yi)| {
-                let mut s = 0.0;
-                for k in rp[i]..rp[i + 1] {
-                    s += va[k] * x[ci[k] as usize];
-                }
-                *yi = s;
-            });
+        y.par_iter_mut().with_min_len(1024).enumerate().for_each(|(i, yi)| {
+            let mut s = 0.0;
+            for k in rp[i]..rp[i + 1] {
+                s += va[k] * x[ci[k] as usize];
+            }
+            *yi = s;
+        });
     }
 
     /// `A x` as a new vector.
@@ -365,8 +341,7 @@ mod tests {
 
     #[test]
     fn triplets_sum_and_transpose() {
-        let a =
-            CsrMatrix::from_triplets(2, 3, &[(0, 2, 1.0), (1, 0, 2.0), (0, 2, 3.0), (1, 1, -1.0)]);
+        let a = CsrMatrix::from_triplets(2, 3, &[(0, 2, 1.0), (1, 0, 2.0), (0, 2, 3.0), (1, 1, -1.0)]);
         assert_eq!(a.get(0, 2), 4.0);
         assert_eq!(a.nnz(), 3);
         let t = a.transpose();
@@ -407,9 +382,9 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         let (da, db) = (dense(&a), dense(&b));
-        for i in 0..3 {
+        for (i, row) in da.iter().enumerate() {
             for j in 0..2 {
-                let e: f64 = (0..4).map(|k| da[i][k] * db[k][j]).sum();
+                let e: f64 = row.iter().zip(&db).map(|(x, brow)| x * brow[j]).sum();
                 assert_eq!(c.get(i, j), e);
             }
             assert!(c.pattern().row(i).windows(2).all(|w| w[0] < w[1]));

@@ -359,7 +359,7 @@ pub(crate) fn estimate_lambda_max(a: &CsrMatrix, inv_diag: &[f64], steps: usize)
             .for_each(|((w, u), up)| *w -= alpha * u + b_old * up);
         beta = vo::norm(&w);
         alphas.push(alpha);
-        if !(beta > 1e-12 * alpha.abs()) {
+        if beta.is_nan() || beta <= 1e-12 * alpha.abs() {
             break;
         }
         betas.push(beta);
@@ -383,10 +383,10 @@ pub(crate) fn tridiagonal_lambda_max(alpha: &[f64], beta: &[f64]) -> f64 {
     let off = |i: usize| if i < beta.len() { beta[i].abs() } else { 0.0 };
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for i in 0..m {
+    for (i, &a) in alpha.iter().enumerate() {
         let r = off(i) + if i > 0 { off(i - 1) } else { 0.0 };
-        lo = lo.min(alpha[i] - r);
-        hi = hi.max(alpha[i] + r);
+        lo = lo.min(a - r);
+        hi = hi.max(a + r);
     }
     // Number of eigenvalues below x.
     let count_below = |x: f64| {

@@ -249,7 +249,7 @@ where
                     })
                 };
             }
-            if !(rz > 0.0) {
+            if rz.is_nan() || rz <= 0.0 {
                 stats.final_residual = residual_into(a, b, x, &mut r);
                 if stats.final_residual <= target {
                     stats.converged = true;
@@ -269,7 +269,7 @@ where
             a.apply_into(&p, &mut q);
             let pq = vo::dot(&p, &q);
             stats.iterations += 1;
-            if !(pq > 0.0) {
+            if pq.is_nan() || pq <= 0.0 {
                 stats.final_residual = residual_into(a, b, x, &mut r);
                 let reason = if pq.is_finite() {
                     "operator not positive definite"
@@ -369,7 +369,7 @@ where
     }
     precondition(precond, &v, &mut z, nullspace);
     let vz = vo::dot(&v, &z);
-    if !(vz > 0.0) {
+    if vz.is_nan() || vz <= 0.0 {
         let reason = if vz.is_finite() {
             "preconditioner not positive definite"
         } else {
@@ -411,7 +411,7 @@ where
         std::mem::swap(&mut v, &mut q);
         precondition(precond, &v, &mut z_next, nullspace);
         let vz = vo::dot(&v, &z_next);
-        if !(vz >= 0.0) {
+        if vz.is_nan() || vz < 0.0 {
             stats.final_residual = residual_into(a, b, x, &mut q);
             let reason = if vz.is_finite() {
                 "preconditioner not positive definite"
@@ -432,7 +432,7 @@ where
         let beta = c * gamma_rot + s * delta;
         let alpha = -s * gamma_rot + c * delta;
         let rho = alpha.hypot(gamma_next);
-        if !(rho > 0.0) {
+        if rho.is_nan() || rho <= 0.0 {
             stats.final_residual = residual_into(a, b, x, &mut q);
             stats.converged = stats.final_residual <= target;
             return if stats.converged {
@@ -1033,8 +1033,8 @@ mod tests {
             self.n
         }
         fn apply_into(&self, x: &[f64], y: &mut [f64]) {
-            for i in 0..self.n {
-                y[i] = vo::dot_serial(&self.inv[i * self.n..(i + 1) * self.n], x);
+            for (yi, row) in y.iter_mut().zip(self.inv.chunks_exact(self.n)) {
+                *yi = vo::dot_serial(row, x);
             }
         }
     }

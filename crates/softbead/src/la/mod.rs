@@ -3,6 +3,8 @@
 //! [`LinearOperator`] trait.
 
 pub mod amg;
+#[cfg(test)]
+mod bench;
 pub mod csr;
 mod kernels;
 pub mod krylov;

@@ -7,6 +7,9 @@
 //! axis edges, face diagonals and body diagonals), so P2 nodes are indexed by
 //! their doubled coordinates. Dirichlet nodes (on the cube's boundary) are
 //! eliminated: only interior nodes are unknowns.
+//!
+//! Element loops index the local node arrays directly; that reads as the math.
+#![allow(clippy::needless_range_loop)]
 
 use super::{CsrMatrix, SparsityPattern};
 use rayon::prelude::*;
@@ -201,6 +204,14 @@ impl KuhnGrid {
         }
         let w = m - 1;
         Some(((d[0] - 1) + w * ((d[1] - 1) + w * (d[2] - 1))) as u32)
+    }
+
+    /// Coordinates of the interior P2 nodes, in unknown order.
+    pub fn p2_coordinates(&self) -> Vec<[f64; 3]> {
+        let w = 2 * self.n - 1;
+        (0..self.num_p2())
+            .map(|i| self.coords([i % w + 1, (i / w) % w + 1, i / (w * w) + 1]))
+            .collect()
     }
 
     /// Number of interior P2 nodes.

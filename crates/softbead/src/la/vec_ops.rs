@@ -53,23 +53,6 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     parts.iter().sum()
 }
 
-/// Deterministic threaded pair of dot products `(a·b, c·d)` in one pass.
-pub(crate) fn dot2(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
-    let n = a.len();
-    assert!(b.len() == n && c.len() == n && d.len() == n);
-    if n <= SERIAL_LEN {
-        return (dot_serial(a, b), dot_serial(c, d));
-    }
-    let cl = chunk_len(n);
-    let mut parts = [(0.0f64, 0.0f64); MAX_PARTS];
-    parts
-        .par_iter_mut()
-        .zip(a.par_chunks(cl).zip(b.par_chunks(cl)))
-        .zip(c.par_chunks(cl).zip(d.par_chunks(cl)))
-        .for_each(|((p, (a, b)), (c, d))| *p = (dot_serial(a, b), dot_serial(c, d)));
-    parts.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1))
-}
-
 /// Deterministic threaded Euclidean norm.
 pub(crate) fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
@@ -138,9 +121,6 @@ mod tests {
         for _ in 0..5 {
             assert_eq!(dot(&a, &b).to_bits(), s.to_bits());
         }
-        let (p, q) = dot2(&a, &b, &a, &a);
-        assert_eq!(p.to_bits(), s.to_bits());
-        assert_eq!(q.to_bits(), dot(&a, &a).to_bits());
         assert!(a.iter().all(|v| v.abs() < 1.0));
     }
 }
