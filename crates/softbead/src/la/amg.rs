@@ -411,6 +411,82 @@ impl Amg {
     }
 }
 
+/// Marks a missing P1 vertex in [`p2_to_p1_prolongator`].
+pub const NO_VERTEX: u32 = u32::MAX;
+
+/// The P2 → P1 interpolation that makes a p-multigrid level on top of the
+/// algebraic hierarchy (see [`Amg::from_matrix_with_prolongator`]).
+///
+/// `parents[i] = [v, w]` names the P1 vertices of unknown `i` of the P2 matrix `a`:
+/// `v == w` for a vertex node (interpolation weight 1), the two ends of its edge
+/// for an edge node (weights ½); [`NO_VERTEX`] where a vertex is not an unknown.
+/// A row of `a` without off-diagonal entries (a Dirichlet row kept as an identity
+/// row) is left out of the interpolation, and so is the vertex such a row belongs
+/// to, so the coarse problem keeps the Dirichlet condition. Returns the
+/// `a.nrows() × n_c` prolongator; coarse unknowns are the remaining vertices in
+/// increasing order.
+pub fn p2_to_p1_prolongator(a: &CsrMatrix, parents: &[[u32; 2]], num_vertices: usize) -> CsrMatrix {
+    let n = a.nrows();
+    assert_eq!(parents.len(), n, "one parent pair per row");
+    let constrained: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|i| {
+            let (c, v) = a.row(i);
+            c.iter().zip(v).all(|(&j, &x)| j as usize == i || x == 0.0)
+        })
+        .collect();
+    let mut coarse = vec![0u32; num_vertices]; // 0: absent, 1: present, then index + 1
+    for (i, pr) in parents.iter().enumerate() {
+        if pr[0] == pr[1] && pr[0] != NO_VERTEX {
+            assert!((pr[0] as usize) < num_vertices, "vertex index out of range");
+            coarse[pr[0] as usize] = if constrained[i] { 0 } else { 1 };
+        }
+    }
+    let mut nc = 0u32;
+    for c in coarse.iter_mut() {
+        if *c == 1 {
+            nc += 1;
+            *c = nc;
+        }
+    }
+    let mut row_ptr = Vec::with_capacity(n + 1);
+    row_ptr.push(0);
+    let mut col_idx = Vec::with_capacity(2 * n);
+    let mut values = Vec::with_capacity(2 * n);
+    for (i, &[v, w]) in parents.iter().enumerate() {
+        if !constrained[i] {
+            let id = |u: u32| {
+                if u == NO_VERTEX {
+                    0
+                } else {
+                    coarse[u as usize]
+                }
+            };
+            if v == w {
+                if id(v) > 0 {
+                    col_idx.push(id(v) - 1);
+                    values.push(1.0);
+                }
+            } else {
+                let (mut a, mut b) = (id(v), id(w));
+                if a > b {
+                    std::mem::swap(&mut a, &mut b);
+                }
+                for c in [a, b] {
+                    if c > 0 {
+                        col_idx.push(c - 1);
+                        values.push(0.5);
+                    }
+                }
+            }
+        }
+        row_ptr.push(col_idx.len());
+    }
+    let pattern = Arc::new(SparsityPattern::from_raw(n, nc as usize, row_ptr, col_idx));
+    CsrMatrix::from_parts(pattern, values)
+}
+
 impl LinearOperator for Amg {
     fn nrows(&self) -> usize {
         self.size()
@@ -665,6 +741,9 @@ fn strength(
     theta: f64,
     filter: bool,
 ) -> (StrengthGraph, Option<CsrMatrix>) {
+    if block == 1 {
+        return strength_scalar(a, theta, filter);
+    }
     let n = a.nrows();
     let num_nodes = n / block;
     let theta2 = theta * theta;
@@ -678,19 +757,15 @@ fn strength(
                 let (c, v) = a.row(i);
                 e.extend(c.iter().zip(v).map(|(&j, &x)| (j / block as u32, x * x)));
             }
-            if block > 1 {
-                e.sort_unstable_by_key(|p| p.0);
-                let mut out: Vec<(u32, f64)> = Vec::with_capacity(e.len() / block);
-                for (j, x) in e {
-                    match out.last_mut() {
-                        Some(l) if l.0 == j => l.1 += x,
-                        _ => out.push((j, x)),
-                    }
+            e.sort_unstable_by_key(|p| p.0);
+            let mut out: Vec<(u32, f64)> = Vec::with_capacity(e.len() / block);
+            for (j, x) in e {
+                match out.last_mut() {
+                    Some(l) if l.0 == j => l.1 += x,
+                    _ => out.push((j, x)),
                 }
-                out
-            } else {
-                e
             }
+            out
         })
         .collect();
     let node_diag: Vec<f64> = node_rows
@@ -732,63 +807,171 @@ fn strength(
     if !filter {
         return (graph, None);
     }
-    // Filtered matrix: keep same-node and strong-node entries, lump the rest.
-    let keep = |i: usize, j: u32| {
-        let (ni, nj) = (i / block, j / block as u32);
-        ni == nj as usize || graph.neighbours(ni).0.binary_search(&nj).is_ok()
+    let keep: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .flat_map_iter(|i| {
+            let ni = i / block;
+            let strong = graph.neighbours(ni).0;
+            a.row(i).0.iter().map(move |&j| {
+                let nj = j / block as u32;
+                ni == nj as usize || strong.binary_search(&nj).is_ok()
+            })
+        })
+        .collect();
+    let filtered = filtered_matrix(a, &keep);
+    (graph, filtered)
+}
+
+/// [`strength`] for scalar problems: one pass over the matrix, no node matrix.
+fn strength_scalar(a: &CsrMatrix, theta: f64, filter: bool) -> (StrengthGraph, Option<CsrMatrix>) {
+    let n = a.nrows();
+    let theta2 = theta * theta;
+    let diag: Vec<f64> = kernels::inverse_diagonal_or(a, 0.0)
+        .iter()
+        .map(|&d| if d != 0.0 { (1.0 / d).abs() } else { 0.0 })
+        .collect();
+    let is_strong = |i: usize, j: u32, x: f64| {
+        j as usize != i && x != 0.0 && x * x >= theta2 * diag[i] * diag[j as usize]
     };
-    let num_dropped: usize = (0..n)
+    let counts: Vec<usize> = (0..n)
         .into_par_iter()
-        .with_min_len(1024)
-        .map(|i| a.row(i).0.iter().filter(|&&j| !keep(i, j)).count())
-        .sum();
-    if num_dropped == 0 {
-        return (graph, None);
-    }
-    let rows: Vec<(Vec<u32>, Vec<f64>)> = (0..n)
-        .into_par_iter()
-        .with_min_len(1024)
+        .with_min_len(4096)
         .map(|i| {
             let (c, v) = a.row(i);
-            let mut lumped = 0.0;
-            let mut cols = Vec::with_capacity(c.len());
-            let mut vals = Vec::with_capacity(c.len());
-            let mut diag_pos = None;
-            for (&j, &x) in c.iter().zip(v) {
-                if j as usize == i {
-                    diag_pos = Some(cols.len());
+            c.iter()
+                .zip(v)
+                .filter(|(&j, &x)| is_strong(i, j, x))
+                .count()
+        })
+        .collect();
+    let mut ptr = Vec::with_capacity(n + 1);
+    ptr.push(0);
+    for &c in &counts {
+        ptr.push(ptr.last().unwrap() + c);
+    }
+    drop(counts);
+    let m = *ptr.last().unwrap();
+    let mut adj = vec![0u32; m];
+    let mut weight = vec![0.0f64; m];
+    {
+        let mut rows: Vec<(&mut [u32], &mut [f64])> = Vec::with_capacity(n);
+        let (mut ra, mut rw) = (&mut adj[..], &mut weight[..]);
+        for i in 0..n {
+            let len = ptr[i + 1] - ptr[i];
+            let (ha, ta) = ra.split_at_mut(len);
+            let (hw, tw) = rw.split_at_mut(len);
+            rows.push((ha, hw));
+            ra = ta;
+            rw = tw;
+        }
+        rows.into_par_iter()
+            .with_min_len(4096)
+            .enumerate()
+            .for_each(|(i, (ra, rw))| {
+                let (c, v) = a.row(i);
+                let mut k = 0;
+                for (&j, &x) in c.iter().zip(v) {
+                    if is_strong(i, j, x) {
+                        ra[k] = j;
+                        rw[k] = x * x;
+                        k += 1;
+                    }
                 }
-                if keep(i, j) {
-                    cols.push(j);
-                    vals.push(x);
-                } else {
-                    lumped += x;
-                }
-            }
-            match diag_pos {
-                Some(k) => vals[k] += lumped,
-                None => {
-                    let k = cols.partition_point(|&j| (j as usize) < i);
-                    cols.insert(k, i as u32);
-                    vals.insert(k, lumped);
-                }
-            }
-            (cols, vals)
+            });
+    }
+    let graph = StrengthGraph { ptr, adj, weight };
+    if !filter || m + n >= a.nnz() {
+        return (graph, None);
+    }
+    let keep: Vec<bool> = (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .flat_map_iter(|i| {
+            let (c, v) = a.row(i);
+            c.iter()
+                .zip(v)
+                .map(move |(&j, &x)| j as usize == i || is_strong(i, j, x))
+        })
+        .collect();
+    (graph, filtered_matrix(a, &keep))
+}
+
+/// `A` without the entries not marked in `keep` (one flag per stored entry),
+/// which are added to the diagonal instead; `None` if nothing is dropped.
+fn filtered_matrix(a: &CsrMatrix, keep: &[bool]) -> Option<CsrMatrix> {
+    let n = a.nrows();
+    let rp = a.pattern().row_ptr();
+    let kept_per_row: Vec<usize> = (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|i| {
+            let has_diag = a.pattern().position(i, i as u32).is_some();
+            keep[rp[i]..rp[i + 1]].iter().filter(|&&k| k).count() + usize::from(!has_diag)
         })
         .collect();
     let mut row_ptr = Vec::with_capacity(n + 1);
     row_ptr.push(0);
-    for (c, _) in &rows {
-        row_ptr.push(row_ptr.last().unwrap() + c.len());
+    for &c in &kept_per_row {
+        row_ptr.push(row_ptr.last().unwrap() + c);
     }
-    let mut col_idx = Vec::with_capacity(*row_ptr.last().unwrap());
-    let mut values = Vec::with_capacity(*row_ptr.last().unwrap());
-    for (c, v) in rows {
-        col_idx.extend_from_slice(&c);
-        values.extend_from_slice(&v);
+    drop(kept_per_row);
+    let nnz = *row_ptr.last().unwrap();
+    if nnz == a.nnz() {
+        return None;
+    }
+    let mut col_idx = vec![0u32; nnz];
+    let mut values = vec![0.0f64; nnz];
+    {
+        let mut rows: Vec<(&mut [u32], &mut [f64])> = Vec::with_capacity(n);
+        let (mut rc, mut rv) = (&mut col_idx[..], &mut values[..]);
+        for i in 0..n {
+            let len = row_ptr[i + 1] - row_ptr[i];
+            let (hc, tc) = rc.split_at_mut(len);
+            let (hv, tv) = rv.split_at_mut(len);
+            rows.push((hc, hv));
+            rc = tc;
+            rv = tv;
+        }
+        rows.into_par_iter()
+            .with_min_len(4096)
+            .enumerate()
+            .for_each(|(i, (oc, ov))| {
+                let (c, v) = a.row(i);
+                let flags = &keep[rp[i]..rp[i + 1]];
+                let mut lumped = 0.0;
+                let mut k = 0;
+                let mut diag_pos = None;
+                for ((&j, &x), &f) in c.iter().zip(v).zip(flags) {
+                    if !f {
+                        lumped += x;
+                        continue;
+                    }
+                    if diag_pos.is_none() && j as usize > i {
+                        // Missing diagonal: insert it before the first column past i.
+                        oc[k] = i as u32;
+                        ov[k] = 0.0;
+                        diag_pos = Some(k);
+                        k += 1;
+                    }
+                    if j as usize == i {
+                        diag_pos = Some(k);
+                    }
+                    oc[k] = j;
+                    ov[k] = x;
+                    k += 1;
+                }
+                if k < oc.len() {
+                    // Missing diagonal after every kept column.
+                    oc[k] = i as u32;
+                    ov[k] = 0.0;
+                    diag_pos = Some(k);
+                }
+                ov[diag_pos.expect("diagonal placed")] += lumped;
+            });
     }
     let pattern = Arc::new(SparsityPattern::from_raw(n, a.ncols(), row_ptr, col_idx));
-    (graph, Some(CsrMatrix::from_parts(pattern, values)))
+    Some(CsrMatrix::from_parts(pattern, values))
 }
 
 /// Three-phase greedy aggregation; returns the aggregate of every node
@@ -1179,6 +1362,49 @@ mod tests {
     }
 
     #[test]
+    fn p_multigrid_with_identity_dirichlet_rows() {
+        // All P2 nodes are unknowns; boundary rows are identity rows.
+        let g = KuhnGrid { n: 12 };
+        let (a, parents) = g.p2_laplacian_identity_dirichlet(sphere_jump(100.0, 0.3));
+        let p = p2_to_p1_prolongator(&a, &parents, g.num_vertices());
+        assert_eq!(p.ncols(), g.num_p1(), "boundary vertices are left out");
+        let amg = Amg::from_matrix_with_prolongator(
+            &a,
+            p,
+            &AmgParams::default(),
+            &NearNullSpace::Constant,
+        );
+        let k = pcg_iterations(&a, &amg, 1e-8);
+        let sa = Amg::from_matrix(&a, &AmgParams::default());
+        let k_sa = pcg_iterations(&a, &sa, 1e-8);
+        eprintln!("identity Dirichlet rows: p-multigrid {k}, aggregation only {k_sa}");
+        assert!(k <= 15 && k_sa <= 18, "{k} {k_sa}");
+        // Eliminated boundary: the helper reproduces the grid's own interpolation.
+        let ae = g.p2_laplacian(|_| 1.0);
+        let w = 2 * g.n - 1;
+        let parents: Vec<[u32; 2]> = (0..g.num_p2())
+            .map(|i| {
+                let d = [i % w + 1, (i / w) % w + 1, i / (w * w) + 1];
+                let lo = d.map(|v| v - v % 2);
+                let hi = d.map(|v| v + v % 2);
+                let vid = |e: [usize; 3]| {
+                    let v = e.map(|t| t / 2);
+                    if v.iter().any(|&t| t == 0 || t == g.n) {
+                        NO_VERTEX
+                    } else {
+                        ((v[0] - 1) + (g.n - 1) * ((v[1] - 1) + (g.n - 1) * (v[2] - 1))) as u32
+                    }
+                };
+                [vid(lo), vid(hi)]
+            })
+            .collect();
+        let p1 = p2_to_p1_prolongator(&ae, &parents, g.num_p1());
+        let p2 = g.p2_to_p1_prolongator();
+        assert_eq!(p1.pattern(), p2.pattern());
+        assert_eq!(p1.values(), p2.values());
+    }
+
+    #[test]
     fn vector_problem_with_rigid_body_modes() {
         // The viscous block ∫ 2μ ε(u):ε(v) of the Stokes system (elasticity-like):
         // aggregate nodes of 3 unknowns, near null space = 6 rigid-body modes.
@@ -1295,6 +1521,55 @@ mod tests {
             let mut p = AmgParams::default();
             set(&mut p);
             report(name, &a, || Amg::from_matrix(&a, &p));
+        }
+    }
+
+    #[test]
+    #[ignore = "profiling; prints the time of each setup stage on the finest level"]
+    fn profile_setup_stages() {
+        let n: usize = std::env::var("SETUP_N")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(39);
+        let a = KuhnGrid { n }.p2_laplacian(|_| 1.0);
+        let params = AmgParams::default();
+        let time = |what: &str, t: Instant| {
+            eprintln!("{what:28} {:7.1} ms", 1e3 * t.elapsed().as_secs_f64())
+        };
+        for _ in 0..2 {
+            let t = Instant::now();
+            let (g, f) = strength(&a, 1, params.strength_threshold, true);
+            time("strength + filter", t);
+            let t = Instant::now();
+            let (agg, na) = aggregate(&g);
+            time("aggregate", t);
+            let t = Instant::now();
+            let (p0, _) = tentative_prolongator(&agg, na, 1, &vec![1.0; a.nrows()], 1);
+            time("tentative", t);
+            let af = f.as_ref().unwrap_or(&a);
+            let t = Instant::now();
+            let dinv = kernels::inverse_diagonal(af);
+            let rho = kernels::estimate_lambda_max(af, &dinv, params.lanczos_steps);
+            time("diag + lanczos", t);
+            let t = Instant::now();
+            let p = smooth_prolongator(af, &dinv, &p0, &params);
+            time("smooth P (incl. lanczos)", t);
+            let t = Instant::now();
+            let r = p.transpose();
+            time("transpose", t);
+            let t = Instant::now();
+            let ap = a.matmul(&p);
+            time("A P", t);
+            let t = Instant::now();
+            let ac = r.matmul(&ap);
+            time("R (A P)", t);
+            eprintln!(
+                "rho {rho:.3}, P nnz {}, AP nnz {}, Ac {} rows {} nnz",
+                p.nnz(),
+                ap.nnz(),
+                ac.nrows(),
+                ac.nnz()
+            );
         }
     }
 

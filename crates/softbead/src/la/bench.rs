@@ -272,3 +272,46 @@ fn spmv_throughput() {
         1e3 * (cpu_seconds() - c0) / reps as f64
     );
 }
+
+#[test]
+#[ignore = "benchmark"]
+fn amg_setup_p2() {
+    let n: usize = env("SETUP_N", 39);
+    let g = KuhnGrid { n };
+    let a = g.p2_laplacian(sphere_jump(env("SETUP_JUMP", 1.0), 0.3));
+    eprintln!(
+        "P2 Laplacian {n}³ cubes: {} rows, {} nnz",
+        a.nrows(),
+        a.nnz()
+    );
+    let params = amg_params_from_env();
+    for _ in 0..env("SETUP_REPS", 2) {
+        let c0 = cpu_seconds();
+        let amg = if env::<u8>("SETUP_PMG", 0) == 1 {
+            Amg::from_matrix_with_prolongator(
+                &a,
+                g.p2_to_p1_prolongator(),
+                &params,
+                &super::amg::NearNullSpace::Constant,
+            )
+        } else {
+            Amg::from_matrix(&a, &params)
+        };
+        eprintln!("{}\ncpu {:.2} s", amg.stats(), cpu_seconds() - c0);
+        let mut b = vec![0.0; 3 * a.nrows()];
+        vo::fill_pseudo_random(&mut b, 1);
+        let mut x = vec![0.0; 3 * a.nrows()];
+        let v = amg.interleaved(3);
+        v.apply_into(&b, &mut x);
+        let t = Instant::now();
+        let c0 = cpu_seconds();
+        for _ in 0..10 {
+            v.apply_into(&b, &mut x);
+        }
+        eprintln!(
+            "V-cycle (3 components): {:.1} ms, cpu {:.1} ms",
+            100.0 * t.elapsed().as_secs_f64(),
+            100.0 * (cpu_seconds() - c0)
+        );
+    }
+}

@@ -337,6 +337,63 @@ impl KuhnGrid {
         })
     }
 
+    /// P2 stiffness on all `(2n+1)³` P2 nodes with the boundary rows and columns
+    /// replaced by identity rows (symmetric Dirichlet elimination), and each
+    /// node's P1 parents `[v, w]` among all vertices (`v == w` for vertices).
+    pub fn p2_laplacian_identity_dirichlet(
+        &self,
+        mu: impl Fn([f64; 3]) -> f64 + Sync,
+    ) -> (CsrMatrix, Vec<[u32; 2]>) {
+        let m = 2 * self.n + 1;
+        let all = |d: [usize; 3]| (d[0] + m * (d[1] + m * d[2])) as u32;
+        let boundary = |d: [usize; 3]| d.iter().any(|&v| v == 0 || v == m - 1);
+        let nn = m * m * m;
+        let mut a = self.assemble(nn, nn, |tet, out| {
+            let x = tet.map(|d| self.coords(d));
+            let (g, vol) = barycentric_gradients(&x);
+            let w = mu(centroid(&x)) * vol / 4.0;
+            let nodes = Self::p2_nodes(tet);
+            let mut k = [[0.0; 10]; 10];
+            for l in &QUAD4 {
+                let gp = p2_gradients(&g, l);
+                for a in 0..10 {
+                    for b in 0..10 {
+                        k[a][b] += w * dot3(gp[a], gp[b]);
+                    }
+                }
+            }
+            for a in 0..10 {
+                for b in 0..10 {
+                    if !boundary(nodes[a]) && !boundary(nodes[b]) {
+                        out.push((all(nodes[a]), all(nodes[b]), k[a][b]));
+                    }
+                }
+            }
+        });
+        // Identity rows on the boundary (the assembly left them empty).
+        let mut t: Vec<(u32, u32, f64)> = Vec::new();
+        for i in 0..nn {
+            let (c, v) = a.row(i);
+            if c.is_empty() {
+                t.push((i as u32, i as u32, 1.0));
+            }
+            for (&j, &x) in c.iter().zip(v) {
+                t.push((i as u32, j, x));
+            }
+        }
+        a = CsrMatrix::from_triplets(nn, nn, &t);
+        let vid = |d: [usize; 3]| self.vertex_index(d);
+        let parents = (0..nn)
+            .map(|g| {
+                let d = [g % m, (g / m) % m, g / (m * m)];
+                let lo = d.map(|v| v - v % 2);
+                let hi = d.map(|v| v + v % 2);
+                [vid(lo), vid(hi)]
+            })
+            .collect();
+        (a, parents)
+    }
+
     /// The P2 → P1 prolongator on interior nodes: a P2 vertex node takes its
     /// vertex's value, an edge node the mean of its two end vertices.
     pub fn p2_to_p1_prolongator(&self) -> CsrMatrix {
