@@ -3,18 +3,21 @@
 //! [`LinearOperator`] trait.
 
 pub mod amg;
+pub mod csr;
+pub mod krylov;
+
+pub use csr::{CsrMatrix, SparsityPattern};
+
 #[cfg(test)]
 mod bench;
-pub mod csr;
 mod kernels;
-pub mod krylov;
 pub mod ops;
+mod spgemm;
 #[cfg(test)]
 mod test_problems;
 mod vec_ops;
 
 pub use amg::{Amg, AmgParams, NearNullSpace};
-pub use csr::{CsrMatrix, SparsityPattern};
 pub use krylov::{SolveError, SolveStats, SolverControl};
 
 /// Anything that maps a vector to a vector: matrices, preconditioners, solvers.
