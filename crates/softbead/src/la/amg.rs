@@ -419,12 +419,14 @@ pub const NO_VERTEX: u32 = u32::MAX;
 ///
 /// `parents[i] = [v, w]` names the P1 vertices of unknown `i` of the P2 matrix `a`:
 /// `v == w` for a vertex node (interpolation weight 1), the two ends of its edge
-/// for an edge node (weights ½); [`NO_VERTEX`] where a vertex is not an unknown.
-/// A row of `a` without off-diagonal entries (a Dirichlet row kept as an identity
-/// row) is left out of the interpolation, and so is the vertex such a row belongs
-/// to, so the coarse problem keeps the Dirichlet condition. Returns the
-/// `a.nrows() × n_c` prolongator; coarse unknowns are the remaining vertices in
-/// increasing order.
+/// for an edge node (weights ½); vertex indices are any numbering below
+/// `num_vertices` (e.g. all mesh vertices), or [`NO_VERTEX`]. The coarse unknowns
+/// are the vertices that are unknowns of `a` themselves (some row has parents
+/// `[v, v]`), in increasing vertex order: vertices whose P2 unknown was
+/// eliminated (Dirichlet) drop out, and so do those whose row has no
+/// off-diagonal entries (a Dirichlet row kept as an identity row; such rows get
+/// no interpolation either). The coarse problem thus keeps the Dirichlet
+/// condition. Returns the `a.nrows() × n_c` prolongator.
 pub fn p2_to_p1_prolongator(a: &CsrMatrix, parents: &[[u32; 2]], num_vertices: usize) -> CsrMatrix {
     let n = a.nrows();
     assert_eq!(parents.len(), n, "one parent pair per row");

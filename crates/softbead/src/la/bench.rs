@@ -2,13 +2,28 @@
 //!
 //! ```text
 //! cargo test --release -p softbead --lib la::bench -- --ignored --nocapture --test-threads 1
-//! STOKES_N=39 cargo test --release -p softbead --lib la::bench::stokes -- --ignored --nocapture
+//! STOKES_N=39 STOKES_PMG=1 cargo test --release -p softbead --lib la::bench::stokes -- --ignored --nocapture
+//! LAPLACE_N=100 cargo test --release -p softbead --lib la::bench::laplace_1m -- --ignored --nocapture
 //! ```
 //!
 //! `stokes` solves the P2–P1 Taylor–Hood Stokes system of a unit cube with
-//! no-slip walls (`STOKES_N³` cubes of six tetrahedra; `STOKES_JUMP` viscosity
-//! inside a ball of radius 0.3; `STOKES_SYM=0` for the `∇u:∇v` form) by MINRES
-//! preconditioned with `diag(AMG(L) per velocity component, Chebyshev–Jacobi(M_p/μ))`.
+//! no-slip walls (`STOKES_N³` cubes of six tetrahedra) by MINRES preconditioned
+//! with `diag(AMG(L) per velocity component, Chebyshev–Jacobi(M_p/μ))`, `L` the
+//! scalar P2 viscous Laplacian. Options (environment):
+//! - `STOKES_JUMP` viscosity inside the inclusion (default 1), a ball of radius
+//!   0.3 or, with `STOKES_BOX=1`, the cube `[0.3, 0.7]³`;
+//! - `STOKES_SYM=0` for the `∫ μ ∇u:∇v` form instead of `∫ 2μ ε(u):ε(v)`;
+//! - `STOKES_PMG=1` puts a P2 → P1 level on top of the aggregation hierarchy;
+//! - `STOKES_RTOL` (default 1e-8), `STOKES_MP_DEGREE` (default 3);
+//! - `AMG_DEGREE`, `AMG_THETA`, `AMG_DECAY`, `AMG_RATIO`, `AMG_COARSE`,
+//!   `AMG_FILTER` override [`AmgParams`] fields;
+//! - diagnostics: `STOKES_ROT=1` adds an exact correction on the inclusion's rigid
+//!   rotations ([`super::ops::SubspaceCorrection`]), `STOKES_VAMG=3|6` uses AMG on
+//!   the vector block with translations / rigid-body modes instead,
+//!   `STOKES_VELOCITY_CG=1` first runs CG on the velocity block alone.
+//!
+//! Times are wall clock and CPU (both threads); on a shared machine the CPU
+//! time is the steadier number.
 
 use super::amg::{Amg, AmgParams};
 use super::krylov::{cg, minres, SolverControl};
@@ -149,7 +164,20 @@ fn stokes() {
     let mp_degree: usize = env("STOKES_MP_DEGREE", 3);
     let grid = KuhnGrid { n };
     let t = Instant::now();
-    let mu = sphere_jump(jump, 0.3);
+    let boxed = env::<u8>("STOKES_BOX", 0) == 1;
+    let ball = sphere_jump(jump, 0.3);
+    let in_box = |p: [f64; 3], m: f64| p.iter().all(|&t| t > 0.3 - m && t < 0.7 + m);
+    let mu = move |p: [f64; 3]| {
+        if boxed {
+            if in_box(p, 0.0) {
+                jump
+            } else {
+                1.0
+            }
+        } else {
+            ball(p)
+        }
+    };
     let (k, rhs, lap, mp) = grid.stokes(mu, sym);
     let nu = 3 * grid.num_p2();
     eprintln!(
@@ -176,8 +204,101 @@ fn stokes() {
     let mp_inv = ChebyshevJacobi::new(&mp, mp_degree, 0.5, 2.5);
     let setup = t_setup.elapsed().as_secs_f64();
     eprintln!("{}", amg.stats());
-    let velocity = amg.interleaved(3);
-    let precond = BlockDiagonal::new(vec![&velocity, &mp_inv]);
+    let velocity_scalar = amg.interleaved(3);
+    // STOKES_VAMG = 3 or 6: AMG on the vector block itself, with the 3
+    // translations or the 6 rigid-body modes as near null space.
+    let vamg: usize = env("STOKES_VAMG", 0);
+    let vector_amg = (vamg > 0).then(|| {
+        let coords = grid.p2_coordinates();
+        let modes: Vec<Vec<f64>> = (0..vamg)
+            .map(|m| {
+                let mut v = vec![0.0; nu];
+                for (i, x) in coords.iter().enumerate() {
+                    let u = match m {
+                        0..=2 => {
+                            let mut e = [0.0; 3];
+                            e[m] = 1.0;
+                            e
+                        }
+                        3 => [0.0, -x[2], x[1]],
+                        4 => [x[2], 0.0, -x[0]],
+                        _ => [-x[1], x[0], 0.0],
+                    };
+                    v[3 * i..3 * i + 3].copy_from_slice(&u);
+                }
+                v
+            })
+            .collect();
+        let t = Instant::now();
+        let a_block = super::test_problems::leading_block(&k, nu);
+        let ns = super::amg::NearNullSpace::Vectors {
+            block_size: 3,
+            vectors: modes,
+        };
+        let v = Amg::with_near_nullspace(&a_block, &amg_params_from_env(), &ns);
+        eprintln!(
+            "vector AMG ({vamg} modes) in {:.2} s\n{}",
+            t.elapsed().as_secs_f64(),
+            v.stats()
+        );
+        v
+    });
+    let velocity: &dyn LinearOperator = match &vector_amg {
+        Some(v) => v,
+        None => &velocity_scalar,
+    };
+    // Optional exact correction on the rigid rotations of the ball (STOKES_ROT=1).
+    let rot = env::<u8>("STOKES_ROT", 0);
+    let a_block = super::test_problems::leading_block(&k, nu);
+    let modes: Vec<Vec<f64>> = if rot > 0 {
+        let coords = grid.p2_coordinates();
+        let num = if rot >= 2 { 6 } else { 3 };
+        (0..num)
+            .map(|m| {
+                let mut v = vec![0.0; nu];
+                for (i, x) in coords.iter().enumerate() {
+                    let d = [x[0] - 0.5, x[1] - 0.5, x[2] - 0.5];
+                    // Every node of an element of the inclusion (centroid inside).
+                    let r = 0.3 + 1.0 / n as f64;
+                    let inside = if boxed {
+                        in_box(*x, 1.0 / n as f64)
+                    } else {
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < r * r
+                    };
+                    if inside {
+                        let u = match m {
+                            0 => [0.0, -d[2], d[1]],
+                            1 => [d[2], 0.0, -d[0]],
+                            2 => [-d[1], d[0], 0.0],
+                            t => {
+                                let mut e = [0.0; 3];
+                                e[t - 3] = 1.0;
+                                e
+                            }
+                        };
+                        v[3 * i..3 * i + 3].copy_from_slice(&u);
+                    }
+                }
+                v
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let corrected = super::ops::SubspaceCorrection::new(velocity, &a_block, &modes);
+    let velocity_op: &dyn LinearOperator = if rot > 0 { &corrected } else { velocity };
+    let precond = BlockDiagonal::new(vec![velocity_op, &mp_inv]);
+    if env::<u8>("STOKES_VELOCITY_CG", 0) == 1 {
+        // Diagnostic: CG on the velocity block alone with the velocity preconditioner.
+        let mut xv = vec![0.0; nu];
+        let c = SolverControl {
+            rel_tol: 1e-8,
+            abs_tol: 0.0,
+            max_iter: 3000,
+        };
+        let st = cg(&a_block, velocity_op, &rhs[..nu], &mut xv, &c, None);
+        eprintln!("velocity block CG: {:?}", st.map(|s| s.iterations));
+    }
     let remove_mean_pressure = |v: &mut [f64]| {
         let p = &mut v[nu..];
         let m = p.iter().sum::<f64>() / p.len() as f64;

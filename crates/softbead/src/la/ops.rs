@@ -140,6 +140,133 @@ impl LinearOperator for ChebyshevJacobi {
     }
 }
 
+/// A preconditioner plus an exact correction on a small subspace:
+/// `y = B x + Z (Zᵀ A Z)⁻¹ Zᵀ x` for an SPD preconditioner `B` and a few vectors
+/// `Z` (a two-level additive method with a hand-picked coarse space). Use it for
+/// the handful of modes `B` gets badly wrong, e.g. the rigid rotations of a stiff,
+/// highly viscous inclusion when `B` is a component-wise Laplacian preconditioner
+/// of `∫ 2μ ε(u):ε(v)` (rotations have `ε = 0` but `∇u ≠ 0`). The vectors are
+/// stored on the union of their supports, so local modes cost little.
+pub struct SubspaceCorrection<'a> {
+    base: &'a dyn LinearOperator,
+    /// Indices where some vector is nonzero.
+    support: Vec<u32>,
+    /// The vectors on `support`, row-major (`support.len() × k`).
+    z: Vec<f64>,
+    k: usize,
+    /// `(Zᵀ A Z)⁻¹`, row-major `k × k`.
+    coarse_inv: Vec<f64>,
+}
+
+/// Most vectors a [`SubspaceCorrection`] takes.
+pub const MAX_SUBSPACE: usize = 32;
+
+impl<'a> SubspaceCorrection<'a> {
+    /// Wraps `base`; `a` is the operator being preconditioned and `vectors` span
+    /// the correction space (linearly independent, at most [`MAX_SUBSPACE`]).
+    pub fn new(base: &'a dyn LinearOperator, a: &dyn LinearOperator, vectors: &[Vec<f64>]) -> Self {
+        let n = base.nrows();
+        let k = vectors.len();
+        assert!(
+            k <= MAX_SUBSPACE,
+            "at most {MAX_SUBSPACE} correction vectors"
+        );
+        assert!(
+            vectors.iter().all(|v| v.len() == n),
+            "correction vectors must have the operator size"
+        );
+        let support: Vec<u32> = (0..n)
+            .filter(|&i| vectors.iter().any(|v| v[i] != 0.0))
+            .map(|i| i as u32)
+            .collect();
+        let mut z = vec![0.0; support.len() * k];
+        for (s, &i) in support.iter().enumerate() {
+            for (c, v) in vectors.iter().enumerate() {
+                z[s * k + c] = v[i as usize];
+            }
+        }
+        // Zᵀ A Z, then its inverse by Gauss–Jordan (k is tiny; SPD, no pivoting needed).
+        let mut az = vec![0.0; n];
+        let mut m = vec![0.0; k * k];
+        for (c, v) in vectors.iter().enumerate() {
+            a.apply_into(v, &mut az);
+            for (r, w) in vectors.iter().enumerate() {
+                m[r * k + c] = super::vec_ops::dot(w, &az);
+            }
+        }
+        let coarse_inv = invert_spd(&m, k);
+        SubspaceCorrection {
+            base,
+            support,
+            z,
+            k,
+            coarse_inv,
+        }
+    }
+}
+
+/// Inverse of a small SPD matrix (row-major) by Gauss–Jordan elimination.
+fn invert_spd(m: &[f64], k: usize) -> Vec<f64> {
+    let mut a = m.to_vec();
+    let mut inv = vec![0.0; k * k];
+    for i in 0..k {
+        inv[i * k + i] = 1.0;
+    }
+    for p in 0..k {
+        let d = a[p * k + p];
+        assert!(
+            d > 0.0,
+            "Zᵀ A Z is not positive definite (dependent vectors?)"
+        );
+        for j in 0..k {
+            a[p * k + j] /= d;
+            inv[p * k + j] /= d;
+        }
+        for r in 0..k {
+            if r != p {
+                let f = a[r * k + p];
+                for j in 0..k {
+                    a[r * k + j] -= f * a[p * k + j];
+                    inv[r * k + j] -= f * inv[p * k + j];
+                }
+            }
+        }
+    }
+    inv
+}
+
+impl LinearOperator for SubspaceCorrection<'_> {
+    fn nrows(&self) -> usize {
+        self.base.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.base.ncols()
+    }
+    fn apply_into(&self, x: &[f64], y: &mut [f64]) {
+        self.base.apply_into(x, y);
+        let k = self.k;
+        if k == 0 {
+            return;
+        }
+        // c = (ZᵀAZ)⁻¹ Zᵀ x, in a fixed order (reproducible).
+        let mut zx = [0.0f64; MAX_SUBSPACE];
+        for (zs, &i) in self.z.chunks_exact(k).zip(&self.support) {
+            let xi = x[i as usize];
+            for (acc, z) in zx.iter_mut().zip(zs) {
+                *acc += z * xi;
+            }
+        }
+        let mut coef = [0.0f64; MAX_SUBSPACE];
+        for (cr, row) in coef.iter_mut().zip(self.coarse_inv.chunks_exact(k)) {
+            *cr = row.iter().zip(&zx[..k]).map(|(a, b)| a * b).sum();
+        }
+        for (s, &i) in self.support.iter().enumerate() {
+            let zs = &self.z[s * k..(s + 1) * k];
+            y[i as usize] += zs.iter().zip(&coef[..k]).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+}
+
 /// `diag(B₀, B₁, …)` acting on the concatenation of the blocks' vectors.
 pub struct BlockDiagonal<'a> {
     blocks: Vec<&'a dyn LinearOperator>,
@@ -215,6 +342,45 @@ mod tests {
             "{}",
             est.coeffs.lambda_max
         );
+    }
+
+    #[test]
+    fn subspace_correction_is_exact_on_its_span() {
+        let n = 50;
+        let mut t = Vec::new();
+        for i in 0..n as u32 {
+            t.push((i, i, 2.0 + 0.1 * i as f64));
+            if i + 1 < n as u32 {
+                t.push((i, i + 1, -1.0));
+                t.push((i + 1, i, -1.0));
+            }
+        }
+        let a = CsrMatrix::from_triplets(n, n, &t);
+        let j = Jacobi::new(&a);
+        // Two local vectors: a hat on 10..20 and a ramp on 30..40.
+        let z1: Vec<f64> = (0..n)
+            .map(|i| {
+                if (10..20).contains(&i) {
+                    (i - 9) as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let z2: Vec<f64> = (0..n)
+            .map(|i| if (30..40).contains(&i) { 1.0 } else { 0.0 })
+            .collect();
+        let c = SubspaceCorrection::new(&j, &a, &[z1.clone(), z2.clone()]);
+        // M (A z) = B A z + z for z in span Z.
+        let z: Vec<f64> = z1.iter().zip(&z2).map(|(p, q)| 2.0 * p - q).collect();
+        let az = a.mul_vec(&z);
+        let mut y = vec![0.0; n];
+        c.apply_into(&az, &mut y);
+        let mut bz = vec![0.0; n];
+        j.apply_into(&az, &mut bz);
+        for i in 0..n {
+            assert!((y[i] - bz[i] - z[i]).abs() < 1e-12, "{i}");
+        }
     }
 
     #[test]

@@ -535,6 +535,22 @@ impl KuhnGrid {
     }
 }
 
+/// The leading `n × n` block of `k` (e.g. the velocity block of a saddle point).
+pub(crate) fn leading_block(k: &CsrMatrix, n: usize) -> CsrMatrix {
+    let rows: Vec<Vec<(u32, f64)>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (c, v) = k.row(i);
+            c.iter()
+                .zip(v)
+                .filter(|(&j, _)| (j as usize) < n)
+                .map(|(&j, &x)| (j, x))
+                .collect()
+        })
+        .collect();
+    from_rows(n, rows)
+}
+
 fn p2_values(l: &[f64; 4]) -> [f64; 10] {
     let mut v = [0.0; 10];
     for k in 0..4 {
