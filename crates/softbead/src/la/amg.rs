@@ -38,7 +38,7 @@
 //! interpolation of a p-multigrid (vertex nodes take the vertex value, edge nodes
 //! the mean of their two vertices).
 
-use super::kernels::{self, Chebyshev};
+use super::kernels::{self, Chebyshev, CsrF32, SparseRows};
 use super::{CsrMatrix, LinearOperator, SparsityPattern};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -73,6 +73,12 @@ pub struct AmgParams {
     pub smoother_eig_ratio: f64,
     /// Lanczos steps to estimate `λ_max(D⁻¹A)` per level; default `12`.
     pub lanczos_steps: usize,
+    /// Store the level operators and transfers in single precision (the setup
+    /// and all vector arithmetic stay double): the cycle is memory-bound and
+    /// the values are most of its traffic. The cycle is then an exact V-cycle
+    /// of the `f32`-rounded operator, still symmetric positive definite. Default
+    /// `true`.
+    pub single_precision: bool,
 }
 
 impl Default for AmgParams {
@@ -87,6 +93,7 @@ impl Default for AmgParams {
             smoother_degree: 2,
             smoother_eig_ratio: 10.0,
             lanczos_steps: 12,
+            single_precision: true,
         }
     }
 }
@@ -192,13 +199,74 @@ impl std::fmt::Display for AmgStats {
 
 /// One non-coarsest level: operator, smoother and transfer to the next coarser.
 struct Level {
-    a: CsrMatrix,
+    matrices: LevelMatrices,
     inv_diag: Vec<f64>,
     smoother: Chebyshev,
-    /// Prolongator from the next coarser level (`rows × coarse rows`).
-    p: CsrMatrix,
-    /// Its transpose, the restriction.
-    r: CsrMatrix,
+    stats: LevelStats,
+    /// Rows of the next coarser level.
+    coarse_rows: usize,
+    memory_bytes: usize,
+}
+
+/// The operator `a`, the prolongator `p` from the next coarser level
+/// (`rows × coarse rows`) and its transpose, the restriction `r`.
+struct Transfer<M> {
+    a: M,
+    p: M,
+    r: M,
+}
+
+/// A level's matrices in double or single precision.
+enum LevelMatrices {
+    Double(Transfer<CsrMatrix>),
+    Single(Transfer<CsrF32>),
+}
+
+impl Level {
+    /// `shares_pattern`: `a`'s pattern is the caller's (not counted in memory).
+    fn new(
+        a: CsrMatrix,
+        inv_diag: Vec<f64>,
+        smoother: Chebyshev,
+        p: CsrMatrix,
+        r: CsrMatrix,
+        single: bool,
+        shares_pattern: bool,
+    ) -> Level {
+        let stats = LevelStats {
+            rows: a.nrows(),
+            nnz: a.nnz(),
+            prolongator_nnz: p.nnz(),
+            smoother_lambda_max: smoother.lambda_max,
+        };
+        let coarse_rows = p.ncols();
+        let value_bytes = if single { 4 } else { 8 };
+        let pattern_bytes = |m: &CsrMatrix| m.nnz() * 4 + (m.nrows() + 1) * 8;
+        let mut memory_bytes = (a.nnz() + p.nnz() + r.nnz()) * value_bytes
+            + pattern_bytes(&p)
+            + pattern_bytes(&r)
+            + inv_diag.len() * 8;
+        if !shares_pattern {
+            memory_bytes += pattern_bytes(&a);
+        }
+        let matrices = if single {
+            LevelMatrices::Single(Transfer {
+                a: CsrF32::from_f64(&a),
+                p: CsrF32::from_f64(&p),
+                r: CsrF32::from_f64(&r),
+            })
+        } else {
+            LevelMatrices::Double(Transfer { a, p, r })
+        };
+        Level {
+            matrices,
+            inv_diag,
+            smoother,
+            stats,
+            coarse_rows,
+            memory_bytes,
+        }
+    }
 }
 
 /// The solver of the coarsest level.
@@ -291,7 +359,7 @@ impl Amg {
     pub fn size(&self) -> usize {
         self.levels
             .first()
-            .map_or(self.coarse_rows, |l| l.a.nrows())
+            .map_or(self.coarse_rows, |l| l.stats.rows)
     }
 
     /// The operator applying one V-cycle to each of `k` interleaved components
@@ -330,7 +398,7 @@ impl Amg {
             .levels
             .iter()
             .map(|l| {
-                let (n, nc) = (k * l.a.nrows(), k * l.p.ncols());
+                let (n, nc) = (k * l.stats.rows, k * l.coarse_rows);
                 LevelWork {
                     r: vec![0.0; n],
                     d: vec![0.0; n],
@@ -348,10 +416,25 @@ impl Amg {
             self.coarse_solve::<K>(b, x);
             return;
         }
+        match &self.levels[l].matrices {
+            LevelMatrices::Double(t) => self.cycle_level::<K, _>(l, t, b, x, work),
+            LevelMatrices::Single(t) => self.cycle_level::<K, _>(l, t, b, x, work),
+        }
+    }
+
+    /// Smoothing, restriction, coarse correction and smoothing on level `l`.
+    fn cycle_level<const K: usize, M: SparseRows>(
+        &self,
+        l: usize,
+        t: &Transfer<M>,
+        b: &[f64],
+        x: &mut [f64],
+        work: &mut [LevelWork],
+    ) {
         let lev = &self.levels[l];
         let (w, rest) = work.split_first_mut().expect("one work set per level");
-        kernels::chebyshev_from_zero_slices::<K>(
-            &lev.a,
+        kernels::chebyshev_from_zero_slices::<K, M>(
+            &t.a,
             &lev.inv_diag,
             &lev.smoother,
             b,
@@ -359,11 +442,11 @@ impl Amg {
             (&mut w.r, &mut w.d, &mut w.d_next),
             true,
         );
-        kernels::spmv::<K>(&lev.r, &w.r, &mut w.b_coarse);
+        kernels::spmv::<K, M>(&t.r, &w.r, &mut w.b_coarse);
         self.cycle::<K>(l + 1, &w.b_coarse, &mut w.x_coarse, rest);
-        kernels::spmv_add::<K>(&lev.p, &w.x_coarse, x);
-        kernels::chebyshev_smooth_slices::<K>(
-            &lev.a,
+        kernels::spmv_add::<K, M>(&t.p, &w.x_coarse, x);
+        kernels::chebyshev_smooth_slices::<K, M>(
+            &t.a,
             &lev.inv_diag,
             &lev.smoother,
             b,
@@ -397,7 +480,7 @@ impl Amg {
             } => {
                 let len = K * a.nrows();
                 let (mut r, mut d, mut dn) = (vec![0.0; len], vec![0.0; len], vec![0.0; len]);
-                kernels::chebyshev_from_zero_slices::<K>(
+                kernels::chebyshev_from_zero_slices::<K, CsrMatrix>(
                     a,
                     inv_diag,
                     smoother,
@@ -560,6 +643,7 @@ impl<'p> Builder<'p> {
         let t_total = Instant::now();
         assert_eq!(a0.nrows(), a0.ncols(), "AMG needs a square matrix");
         let mut levels = Vec::new();
+        let single = self.params.single_precision;
         let mut a = a0;
         if let Some(p) = fine_p {
             let (inv_diag, smoother) = self.smoother_for(&a);
@@ -567,13 +651,8 @@ impl<'p> Builder<'p> {
             let r = p.transpose();
             let ac = galerkin(&r, &a, &p);
             self.timings.galerkin += t.elapsed();
-            levels.push(Level {
-                a,
-                inv_diag,
-                smoother,
-                p,
-                r,
-            });
+            let first = levels.is_empty();
+            levels.push(Level::new(a, inv_diag, smoother, p, r, single, first));
             a = ac;
         }
         let n = a.nrows();
@@ -628,13 +707,8 @@ impl<'p> Builder<'p> {
             let r = p.transpose();
             let ac = galerkin(&r, &a, &p);
             self.timings.galerkin += t.elapsed();
-            levels.push(Level {
-                a,
-                inv_diag,
-                smoother,
-                p,
-                r,
-            });
+            let first = levels.is_empty();
+            levels.push(Level::new(a, inv_diag, smoother, p, r, single, first));
             a = ac;
             b = b_coarse;
             block = m;
@@ -661,15 +735,7 @@ impl<'p> Builder<'p> {
         self.timings.coarse_solver += t.elapsed();
         self.timings.total = t_total.elapsed();
 
-        let mut lstats: Vec<LevelStats> = levels
-            .iter()
-            .map(|l| LevelStats {
-                rows: l.a.nrows(),
-                nnz: l.a.nnz(),
-                prolongator_nnz: l.p.nnz(),
-                smoother_lambda_max: l.smoother.lambda_max,
-            })
-            .collect();
+        let mut lstats: Vec<LevelStats> = levels.iter().map(|l| l.stats).collect();
         lstats.push(LevelStats {
             rows: coarse_rows,
             nnz: coarse_nnz,
@@ -677,16 +743,7 @@ impl<'p> Builder<'p> {
             smoother_lambda_max: 0.0,
         });
         let (n0, nnz0) = (lstats[0].rows.max(1) as f64, lstats[0].nnz.max(1) as f64);
-        let mut memory = 0;
-        for (l, lev) in levels.iter().enumerate() {
-            let pattern_bytes = if l == 0 {
-                0
-            } else {
-                lev.a.nnz() * 4 + (lev.a.nrows() + 1) * 8
-            };
-            memory += lev.a.nnz() * 8 + pattern_bytes + lev.p.memory_bytes() + lev.r.memory_bytes();
-            memory += lev.inv_diag.len() * 8;
-        }
+        let mut memory: usize = levels.iter().map(|l| l.memory_bytes).sum();
         memory += match &coarse {
             CoarseSolver::Dense { inv, .. } => inv.len() * 8,
             CoarseSolver::Smoother { a, inv_diag, .. } => a.memory_bytes() + inv_diag.len() * 8,

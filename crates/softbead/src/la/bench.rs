@@ -30,7 +30,7 @@ use super::krylov::{cg, minres, SolverControl};
 use super::ops::{BlockDiagonal, ChebyshevJacobi};
 use super::test_problems::{laplace_7pt, sphere_jump, KuhnGrid};
 use super::vec_ops as vo;
-use super::LinearOperator;
+use super::{CsrMatrix, LinearOperator};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -106,6 +106,7 @@ fn amg_params_from_env() -> AmgParams {
         smoother_eig_ratio: env("AMG_RATIO", d.smoother_eig_ratio),
         max_coarse_size: env("AMG_COARSE", d.max_coarse_size),
         filter_weak_connections: env("AMG_FILTER", d.filter_weak_connections),
+        single_precision: env("AMG_SINGLE", d.single_precision),
         ..d
     }
 }
@@ -347,7 +348,11 @@ fn stokes() {
 #[ignore = "benchmark"]
 fn spmv_throughput() {
     let n: usize = env("SPMV_N", 39);
-    let a = KuhnGrid { n }.p2_laplacian(|_| 1.0);
+    let a = if env::<u8>("SPMV_STOKES", 0) == 1 {
+        KuhnGrid { n }.stokes(|_| 1.0, true).0
+    } else {
+        KuhnGrid { n }.p2_laplacian(|_| 1.0)
+    };
     let rows = a.nrows();
     let reps = 20;
     let mut x = vec![0.0; 3 * rows];
@@ -371,7 +376,7 @@ fn spmv_throughput() {
     let t = Instant::now();
     let c0 = cpu_seconds();
     for _ in 0..reps {
-        super::kernels::spmv::<1>(&a, &x[..rows], &mut y[..rows]);
+        super::kernels::spmv::<1, CsrMatrix>(&a, &x[..rows], &mut y[..rows]);
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
     eprintln!(
@@ -383,7 +388,7 @@ fn spmv_throughput() {
     let t = Instant::now();
     let c0 = cpu_seconds();
     for _ in 0..reps {
-        super::kernels::spmv::<3>(&a, &x, &mut y);
+        super::kernels::spmv::<3, CsrMatrix>(&a, &x, &mut y);
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
     eprintln!(

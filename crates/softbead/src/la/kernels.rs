@@ -18,8 +18,73 @@
 //! in its own rows).
 
 use super::vec_ops as vo;
-use super::CsrMatrix;
+use super::{CsrMatrix, SparsityPattern};
 use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Row access to a sparse matrix whose values are `f64` or `f32` (the multigrid
+/// hierarchy may be stored in single precision: sweeps are memory-bound and the
+/// values are most of the traffic; vectors and arithmetic stay `f64`).
+pub(crate) trait SparseRows: Sync {
+    /// Stored value type.
+    type Value: Copy + Into<f64> + Sync;
+    fn nrows(&self) -> usize;
+    fn ncols(&self) -> usize;
+    fn nnz(&self) -> usize;
+    fn row(&self, i: usize) -> (&[u32], &[Self::Value]);
+}
+
+impl SparseRows for CsrMatrix {
+    type Value = f64;
+    fn nrows(&self) -> usize {
+        CsrMatrix::nrows(self)
+    }
+    fn ncols(&self) -> usize {
+        CsrMatrix::ncols(self)
+    }
+    fn nnz(&self) -> usize {
+        CsrMatrix::nnz(self)
+    }
+    #[inline(always)]
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        CsrMatrix::row(self, i)
+    }
+}
+
+/// A CSR matrix with single-precision values (shares the pattern).
+pub(crate) struct CsrF32 {
+    pattern: Arc<SparsityPattern>,
+    values: Vec<f32>,
+}
+
+impl CsrF32 {
+    /// `a` with its values rounded to `f32`.
+    pub(crate) fn from_f64(a: &CsrMatrix) -> Self {
+        CsrF32 {
+            pattern: a.pattern().clone(),
+            values: a.values().par_iter().map(|&v| v as f32).collect(),
+        }
+    }
+}
+
+impl SparseRows for CsrF32 {
+    type Value = f32;
+    fn nrows(&self) -> usize {
+        self.pattern.nrows()
+    }
+    fn ncols(&self) -> usize {
+        self.pattern.ncols()
+    }
+    fn nnz(&self) -> usize {
+        self.values.len()
+    }
+    #[inline(always)]
+    fn row(&self, i: usize) -> (&[u32], &[f32]) {
+        let rp = self.pattern.row_ptr();
+        let (a, b) = (rp[i], rp[i + 1]);
+        (&self.pattern.col_idx()[a..b], &self.values[a..b])
+    }
+}
 
 /// Rows per parallel task.
 const ROWS_PER_TASK: usize = 512;
@@ -28,7 +93,7 @@ const SERIAL_NNZ: usize = 40_000;
 
 /// Rows per task for a matrix (all rows in one task when small).
 #[inline]
-fn rows_per_task(a: &CsrMatrix) -> usize {
+fn rows_per_task<M: SparseRows>(a: &M) -> usize {
     if a.nnz() < SERIAL_NNZ {
         a.nrows().max(1)
     } else {
@@ -57,9 +122,10 @@ pub(crate) fn inverse_diagonal(a: &CsrMatrix) -> Vec<f64> {
 
 /// `Σ_j a_ij x_j` for the `K` components of row `i`.
 #[inline(always)]
-fn row_dot<const K: usize>(cols: &[u32], vals: &[f64], x: &[f64]) -> [f64; K] {
+fn row_dot<const K: usize, V: Copy + Into<f64>>(cols: &[u32], vals: &[V], x: &[f64]) -> [f64; K] {
     let mut s = [0.0; K];
     for (&j, &a) in cols.iter().zip(vals) {
+        let a: f64 = a.into();
         let xj = &x[K * j as usize..K * j as usize + K];
         for c in 0..K {
             s[c] += a * xj[c];
@@ -69,7 +135,7 @@ fn row_dot<const K: usize>(cols: &[u32], vals: &[f64], x: &[f64]) -> [f64; K] {
 }
 
 /// `y = A x` (`K` interleaved components).
-pub(crate) fn spmv<const K: usize>(a: &CsrMatrix, x: &[f64], y: &mut [f64]) {
+pub(crate) fn spmv<const K: usize, M: SparseRows>(a: &M, x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), K * a.ncols());
     assert_eq!(y.len(), K * a.nrows());
     let rpt = rows_per_task(a);
@@ -77,13 +143,13 @@ pub(crate) fn spmv<const K: usize>(a: &CsrMatrix, x: &[f64], y: &mut [f64]) {
         let i0 = t * rpt;
         for (li, yi) in y.chunks_exact_mut(K).enumerate() {
             let (c, v) = a.row(i0 + li);
-            yi.copy_from_slice(&row_dot::<K>(c, v, x));
+            yi.copy_from_slice(&row_dot::<K, _>(c, v, x));
         }
     });
 }
 
 /// `y += A x` (`K` interleaved components).
-pub(crate) fn spmv_add<const K: usize>(a: &CsrMatrix, x: &[f64], y: &mut [f64]) {
+pub(crate) fn spmv_add<const K: usize, M: SparseRows>(a: &M, x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), K * a.ncols());
     assert_eq!(y.len(), K * a.nrows());
     let rpt = rows_per_task(a);
@@ -91,7 +157,7 @@ pub(crate) fn spmv_add<const K: usize>(a: &CsrMatrix, x: &[f64], y: &mut [f64]) 
         let i0 = t * rpt;
         for (li, yi) in y.chunks_exact_mut(K).enumerate() {
             let (c, v) = a.row(i0 + li);
-            let s = row_dot::<K>(c, v, x);
+            let s = row_dot::<K, _>(c, v, x);
             for k in 0..K {
                 yi[k] += s[k];
             }
@@ -150,8 +216,8 @@ impl ChebyshevScratch {
 
 /// One fused Chebyshev step: `r −= A d`, `d' = c₁ d + c₂ D⁻¹ r`, `x += d`.
 #[allow(clippy::too_many_arguments)]
-fn chebyshev_step<const K: usize>(
-    a: &CsrMatrix,
+fn chebyshev_step<const K: usize, M: SparseRows>(
+    a: &M,
     inv_diag: &[f64],
     (c1, c2): (f64, f64),
     d: &[f64],
@@ -170,7 +236,7 @@ fn chebyshev_step<const K: usize>(
             for li in 0..r.len() / K {
                 let i = i0 + li;
                 let (c, v) = a.row(i);
-                let s = row_dot::<K>(c, v, d);
+                let s = row_dot::<K, _>(c, v, d);
                 let di = inv_diag[i];
                 for k in 0..K {
                     let g = K * li + k;
@@ -184,8 +250,8 @@ fn chebyshev_step<const K: usize>(
 }
 
 /// Last pass: `x += d`, and `r −= A d` if the residual is wanted.
-fn chebyshev_finish<const K: usize>(
-    a: &CsrMatrix,
+fn chebyshev_finish<const K: usize, M: SparseRows>(
+    a: &M,
     d: &[f64],
     r: &mut [f64],
     x: &mut [f64],
@@ -205,7 +271,7 @@ fn chebyshev_finish<const K: usize>(
             for li in 0..r.len() / K {
                 let i = i0 + li;
                 let (c, v) = a.row(i);
-                let s = row_dot::<K>(c, v, d);
+                let s = row_dot::<K, _>(c, v, d);
                 for k in 0..K {
                     let g = K * li + k;
                     r[g] -= s[k];
@@ -215,8 +281,8 @@ fn chebyshev_finish<const K: usize>(
         });
 }
 
-fn chebyshev_steps<const K: usize>(
-    a: &CsrMatrix,
+fn chebyshev_steps<const K: usize, M: SparseRows>(
+    a: &M,
     inv_diag: &[f64],
     coeffs: &Chebyshev,
     x: &mut [f64],
@@ -225,16 +291,16 @@ fn chebyshev_steps<const K: usize>(
 ) {
     let (r, mut d, mut d_next) = s;
     for &c in &coeffs.steps {
-        chebyshev_step::<K>(a, inv_diag, c, d, r, d_next, x);
+        chebyshev_step::<K, M>(a, inv_diag, c, d, r, d_next, x);
         std::mem::swap(&mut d, &mut d_next);
     }
-    chebyshev_finish::<K>(a, d, r, x, want_residual);
+    chebyshev_finish::<K, M>(a, d, r, x, want_residual);
 }
 
 /// Chebyshev smoothing of `A x = b` from `x = 0`. With `want_residual`, `s.r`
 /// holds `b − A x` afterwards. Costs `degree` matrix sweeps (`degree − 1` without).
-pub(crate) fn chebyshev_from_zero<const K: usize>(
-    a: &CsrMatrix,
+pub(crate) fn chebyshev_from_zero<const K: usize, M: SparseRows>(
+    a: &M,
     inv_diag: &[f64],
     coeffs: &Chebyshev,
     b: &[f64],
@@ -242,7 +308,7 @@ pub(crate) fn chebyshev_from_zero<const K: usize>(
     s: &mut ChebyshevScratch,
     want_residual: bool,
 ) {
-    chebyshev_from_zero_slices::<K>(
+    chebyshev_from_zero_slices::<K, M>(
         a,
         inv_diag,
         coeffs,
@@ -254,8 +320,8 @@ pub(crate) fn chebyshev_from_zero<const K: usize>(
 }
 
 /// [`chebyshev_from_zero`] on borrowed work slices `(r, d, d_next)`.
-pub(crate) fn chebyshev_from_zero_slices<const K: usize>(
-    a: &CsrMatrix,
+pub(crate) fn chebyshev_from_zero_slices<const K: usize, M: SparseRows>(
+    a: &M,
     inv_diag: &[f64],
     coeffs: &Chebyshev,
     b: &[f64],
@@ -280,12 +346,12 @@ pub(crate) fn chebyshev_from_zero_slices<const K: usize>(
                 x[g] = 0.0;
             }
         });
-    chebyshev_steps::<K>(a, inv_diag, coeffs, x, s, want_residual);
+    chebyshev_steps::<K, M>(a, inv_diag, coeffs, x, s, want_residual);
 }
 
 /// Chebyshev smoothing of `A x = b` from the given `x` (`degree` matrix sweeps).
-pub(crate) fn chebyshev_smooth_slices<const K: usize>(
-    a: &CsrMatrix,
+pub(crate) fn chebyshev_smooth_slices<const K: usize, M: SparseRows>(
+    a: &M,
     inv_diag: &[f64],
     coeffs: &Chebyshev,
     b: &[f64],
@@ -307,7 +373,7 @@ pub(crate) fn chebyshev_smooth_slices<const K: usize>(
                 for li in 0..r.len() / K {
                     let i = i0 + li;
                     let (c, v) = a.row(i);
-                    let ax = row_dot::<K>(c, v, xr);
+                    let ax = row_dot::<K, _>(c, v, xr);
                     for k in 0..K {
                         let g = K * li + k;
                         let rk = b[K * i + k] - ax[k];
@@ -317,7 +383,7 @@ pub(crate) fn chebyshev_smooth_slices<const K: usize>(
                 }
             });
     }
-    chebyshev_steps::<K>(a, inv_diag, coeffs, x, s, false);
+    chebyshev_steps::<K, M>(a, inv_diag, coeffs, x, s, false);
 }
 
 /// Largest eigenvalue of `D⁻¹A` (`inv_diag` = `D⁻¹`, SPD `A`) estimated by `steps`
@@ -458,14 +524,14 @@ mod tests {
             .collect();
         let mut x3 = vec![0.0; 3 * n];
         let mut s3 = ChebyshevScratch::new(3 * n);
-        chebyshev_from_zero::<3>(&a, &dinv, &coeffs, &b, &mut x3, &mut s3, true);
+        chebyshev_from_zero::<3, CsrMatrix>(&a, &dinv, &coeffs, &b, &mut x3, &mut s3, true);
         let mut y3 = vec![0.0; 3 * n];
-        spmv::<3>(&a, &x3, &mut y3);
+        spmv::<3, CsrMatrix>(&a, &x3, &mut y3);
         for c in 0..3 {
             let bc: Vec<f64> = (0..n).map(|i| b[3 * i + c]).collect();
             let mut x = vec![0.0; n];
             let mut s = ChebyshevScratch::new(n);
-            chebyshev_from_zero::<1>(&a, &dinv, &coeffs, &bc, &mut x, &mut s, true);
+            chebyshev_from_zero::<1, CsrMatrix>(&a, &dinv, &coeffs, &bc, &mut x, &mut s, true);
             for i in 0..n {
                 assert_eq!(x[i].to_bits(), x3[3 * i + c].to_bits());
                 assert!((s.r[i] - (bc[i] - y3[3 * i + c])).abs() < 1e-12);
@@ -473,12 +539,12 @@ mod tests {
             // Smoothing from a guess equals smoothing the error equation.
             let mut x2 = x.clone();
             let sl = (&mut s.r[..], &mut s.d[..], &mut s.d_next[..]);
-            chebyshev_smooth_slices::<1>(&a, &dinv, &coeffs, &bc, &mut x2, sl);
+            chebyshev_smooth_slices::<1, CsrMatrix>(&a, &dinv, &coeffs, &bc, &mut x2, sl);
             let ax = a.mul_vec(&x);
             let rc: Vec<f64> = bc.iter().zip(&ax).map(|(b, a)| b - a).collect();
             let mut e = vec![0.0; n];
             let mut s2 = ChebyshevScratch::new(n);
-            chebyshev_from_zero::<1>(&a, &dinv, &coeffs, &rc, &mut e, &mut s2, false);
+            chebyshev_from_zero::<1, CsrMatrix>(&a, &dinv, &coeffs, &rc, &mut e, &mut s2, false);
             for i in 0..n {
                 assert!((x2[i] - x[i] - e[i]).abs() < 1e-12);
             }

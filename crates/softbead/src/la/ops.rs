@@ -127,7 +127,7 @@ impl LinearOperator for ChebyshevJacobi {
             .unwrap()
             .pop()
             .unwrap_or_else(|| ChebyshevScratch::new(n));
-        kernels::chebyshev_from_zero::<1>(
+        kernels::chebyshev_from_zero::<1, CsrMatrix>(
             &self.a,
             &self.inv_diag,
             &self.coeffs,
