@@ -10,6 +10,18 @@ pub mod ordering;
 
 pub use csr::{CsrMatrix, SparsityPattern};
 
+#[cfg(test)]
+mod bench;
+mod kernels;
+pub mod ops;
+mod spgemm;
+#[cfg(test)]
+mod test_problems;
+mod vec_ops;
+
+pub use amg::{Amg, AmgParams, NearNullSpace};
+pub use krylov::{SolveError, SolveStats, SolverControl};
+
 /// Anything that maps a vector to a vector: matrices, preconditioners, solvers.
 pub trait LinearOperator: Sync {
     /// Number of rows (length of the output).
