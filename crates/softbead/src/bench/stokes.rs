@@ -107,8 +107,10 @@ pub fn run(
 
     let t = Instant::now();
     let mut solver = StokesSolver::new(&space, kind, tolerance);
+    let preconditioner_s = solver.update_preconditioner(&space, &mesh, &viscosity);
     let mut x = vec![0.0; space.num_unknowns()];
-    let stats = solver.solve(&space, &a, &b, &mut x, true)?;
+    let mut stats = solver.solve(&space, &a, &b, &mut x, true)?;
+    stats.setup_s += preconditioner_s;
     let solve_s = t.elapsed().as_secs_f64();
 
     let fields = space.unpack(&x, couette);

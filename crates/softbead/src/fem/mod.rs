@@ -8,6 +8,7 @@ pub mod functionals;
 pub mod projection;
 pub mod quadrature;
 pub mod stokes;
+pub mod stokes_preconditioner;
 pub mod stokes_solver;
 pub mod subdomain;
 pub mod transport;

@@ -11,8 +11,13 @@
 //! [`StokesSolverKind::Auto`] picks the direct path below a size threshold.
 
 use super::stokes::StokesSpace;
+use super::stokes_preconditioner::assemble_preconditioner_matrices;
+use crate::la::amg::{Amg, AmgParams};
 use crate::la::direct::{DirectError, SymmetricDirectSolver};
+use crate::la::krylov::{minres, SolverControl};
+use crate::la::ops::{BlockDiagonal, ChebyshevJacobi};
 use crate::la::CsrMatrix;
+use crate::mesh::QuadraticMesh;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -37,6 +42,11 @@ pub enum StokesSolveError {
     /// The direct solver failed.
     #[error(transparent)]
     Direct(#[from] DirectError),
+    /// The iterative path was asked to solve before its preconditioner was built.
+    #[error(
+        "the iterative Stokes solver has no preconditioner (call update_preconditioner first)"
+    )]
+    NoPreconditioner,
     /// The iterative solver did not converge.
     #[error(
         "MINRES did not converge: relative residual {residual:.3e} after {iterations} iterations"
@@ -47,6 +57,12 @@ pub enum StokesSolveError {
         /// Final relative residual.
         residual: f64,
     },
+}
+
+/// The block preconditioner of the iterative path.
+struct IterativePreconditioner {
+    amg: Amg,
+    mass: ChebyshevJacobi,
 }
 
 /// Timings and counts of a solve.
@@ -73,6 +89,7 @@ pub struct StokesSolveStats {
 pub struct StokesSolver {
     kind: StokesSolverKind,
     direct: Option<SymmetricDirectSolver>,
+    iterative: Option<IterativePreconditioner>,
     factorised: bool,
     /// Relative residual requested.
     pub tolerance: f64,
@@ -95,6 +112,7 @@ impl StokesSolver {
         StokesSolver {
             kind,
             direct: None,
+            iterative: None,
             factorised: false,
             tolerance,
             max_reuse_iterations: 12,
@@ -105,6 +123,31 @@ impl StokesSolver {
     /// The resolved kind (never `Auto`).
     pub fn kind(&self) -> StokesSolverKind {
         self.kind
+    }
+
+    /// Whether the iterative path still lacks a preconditioner.
+    pub fn needs_preconditioner(&self) -> bool {
+        self.kind == StokesSolverKind::Iterative && self.iterative.is_none()
+    }
+
+    /// Builds the iterative path's preconditioner from the current geometry and
+    /// viscosity (no-op for the direct path). Returns its set-up time in seconds.
+    pub fn update_preconditioner(
+        &mut self,
+        space: &StokesSpace,
+        mesh: &QuadraticMesh,
+        viscosity: &[f64],
+    ) -> f64 {
+        if self.kind != StokesSolverKind::Iterative {
+            return 0.0;
+        }
+        let t = Instant::now();
+        let m = assemble_preconditioner_matrices(space, mesh, viscosity);
+        let amg = Amg::from_matrix(&m.laplacian, &AmgParams::default());
+        // The Jacobi-scaled P1 mass matrix has its spectrum in [1/2, 5/2] on tetrahedra.
+        let mass = ChebyshevJacobi::new(&m.pressure_mass, 3, 0.45, 2.6);
+        self.iterative = Some(IterativePreconditioner { amg, mass });
+        t.elapsed().as_secs_f64()
     }
 
     /// Solves `A x = b` for the saddle-point matrix `a` of `space`; with
@@ -120,6 +163,33 @@ impl StokesSolver {
         refactorise: bool,
     ) -> Result<StokesSolveStats, StokesSolveError> {
         let mut stats = StokesSolveStats::default();
+        if self.kind == StokesSolverKind::Iterative {
+            let pre = self
+                .iterative
+                .as_ref()
+                .ok_or(StokesSolveError::NoPreconditioner)?;
+            let velocity = pre.amg.interleaved(3);
+            let precond = BlockDiagonal::new(vec![&velocity, &pre.mass]);
+            let control = SolverControl {
+                rel_tol: self.tolerance,
+                abs_tol: 0.0,
+                max_iter: 2000,
+            };
+            let t = Instant::now();
+            let result = minres(a, &precond, b, x, &control, None);
+            stats.solve_s = t.elapsed().as_secs_f64();
+            return match result {
+                Ok(s) => {
+                    stats.iterations = s.iterations;
+                    stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
+                    Ok(stats)
+                }
+                Err(e) => Err(StokesSolveError::Iterative {
+                    iterations: e.stats().iterations,
+                    residual: e.stats().final_residual / crate::la::norm2(b).max(1e-300),
+                }),
+            };
+        }
         let t = Instant::now();
         if self.direct.is_none() {
             let (groups, num_groups) = space.unknown_groups();
@@ -189,7 +259,9 @@ pub fn solve_stokes(
         &mut b,
     );
     let mut solver = StokesSolver::new(space, kind, tolerance);
+    let setup = solver.update_preconditioner(space, mesh, viscosity);
     let mut x = vec![0.0; space.num_unknowns()];
-    let stats = solver.solve(space, &a, &b, &mut x, true)?;
+    let mut stats = solver.solve(space, &a, &b, &mut x, true)?;
+    stats.setup_s += setup;
     Ok((space.unpack(&x, boundary), stats))
 }

@@ -285,6 +285,10 @@ impl Simulation {
         let t = Instant::now();
         let mut x = vec![0.0; rhs.len()];
         let refactorise = self.state.step % p.refactor_every.max(1) == 0;
+        if refactorise || data.solver.needs_preconditioner() {
+            data.solver
+                .update_preconditioner(&data.stokes, mesh, &data.viscosity);
+        }
         let stokes = data
             .solver
             .solve(&data.stokes, &data.matrix, &rhs, &mut x, refactorise)?;
