@@ -4,8 +4,9 @@
 //! of P1/P2 Laplace-like operators `−∇·(μ∇u)` with possibly large jumps in `μ`:
 //!
 //! 1. **Strength of connection** (symmetric, scaled): `j` is a strong neighbour of
-//!    `i` if `|a_ij| ≥ θ √(|a_ii a_jj|)` (for blocks, Frobenius norms of the node
-//!    blocks). Weak entries are dropped from the *filtered matrix* `A_F` and added
+//!    `i` if `|a_ij| ≥ θ_l √(|a_ii a_jj|)` (for blocks, Frobenius norms of the node
+//!    blocks), with `θ_l = θ 2^{-l}` on level `l` as in the paper (coarse
+//!    operators have wider, weaker-looking stencils). Weak entries are dropped from the *filtered matrix* `A_F` and added
 //!    to its diagonal, which keeps the row sums (so `A_F 1 = A 1`).
 //! 2. **Aggregation** of the strong graph, greedily in three phases: (1) a node
 //!    whose strong neighbours are all free forms an aggregate with them; (2) free
@@ -26,7 +27,8 @@
 //! polynomial before and after the coarse correction; the cycle is therefore a
 //! fixed symmetric positive definite operator, fit as a CG or MINRES
 //! preconditioner. A cycle allocates nothing: per-level work vectors are built on
-//! first use and kept in a pool.
+//! first use and kept in a pool. The level matrices are kept in single precision
+//! by default (vectors and arithmetic in double): the cycle is memory-bound.
 //!
 //! **Several right-hand sides.** [`Amg::interleaved`] applies the same scalar
 //! hierarchy to `K` interleaved components (`x₀, y₀, z₀, x₁, …`): the matrices are
@@ -35,8 +37,14 @@
 //!
 //! **User levels.** [`Amg::from_matrix_with_prolongator`] puts a given fine level
 //! and prolongator on top of the algebraic hierarchy, e.g. the P2 → P1
-//! interpolation of a p-multigrid (vertex nodes take the vertex value, edge nodes
-//! the mean of their two vertices).
+//! interpolation of a p-multigrid built by [`p2_to_p1_prolongator`] (vertex nodes
+//! take the vertex value, edge nodes the mean of their two vertices). For P2
+//! matrices this is the better choice: the P1 Galerkin level is four times
+//! sparser than the first aggregation level, and fewer iterations are needed.
+//!
+//! Measured (PCG to `1e-8`, defaults): 7-point Laplacian 20³/40³/60³: 8/9/10
+//! iterations; P1/P2 Laplacians on Kuhn grids: 8–9; P2 with a viscosity ratio of
+//! 1000 in a ball: 14; see the tests and `la::bench`.
 
 use super::kernels::{self, Chebyshev, CsrF32, SparseRows};
 use super::{CsrMatrix, LinearOperator, SparsityPattern};

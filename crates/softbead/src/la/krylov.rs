@@ -1003,6 +1003,54 @@ mod tests {
         }
     }
 
+    #[test]
+    fn minres_on_taylor_hood_stokes_with_amg_block_preconditioner() {
+        use crate::la::amg::{Amg, AmgParams, NearNullSpace};
+        use crate::la::ops::ChebyshevJacobi;
+        use crate::la::test_problems::KuhnGrid;
+        let g = KuhnGrid { n: 8 };
+        let (k, rhs, lap, mp) = g.stokes(|_| 1.0, true);
+        let nu = 3 * g.num_p2();
+        let p = g.p2_to_p1_prolongator();
+        let amg = Amg::from_matrix_with_prolongator(
+            &lap,
+            p,
+            &AmgParams::default(),
+            &NearNullSpace::Constant,
+        );
+        let velocity = amg.interleaved(3);
+        let pressure = ChebyshevJacobi::new(&mp, 3, 0.5, 2.5);
+        let precond = BlockDiagonal::new(vec![&velocity, &pressure]);
+        let remove_mean_pressure = |v: &mut [f64]| {
+            let p = &mut v[nu..];
+            let m = p.iter().sum::<f64>() / p.len() as f64;
+            p.iter_mut().for_each(|x| *x -= m);
+        };
+        let mut x = vec![0.0; k.nrows()];
+        let control = SolverControl {
+            rel_tol: 1e-8,
+            ..Default::default()
+        };
+        let st = minres(
+            &k,
+            &precond,
+            &rhs,
+            &mut x,
+            &control,
+            Some(&remove_mean_pressure),
+        )
+        .unwrap();
+        eprintln!("Stokes 8³: {} MINRES iterations", st.iterations);
+        // Measured 103; the count stays near 110 up to 1.4M unknowns (la::bench).
+        assert!(st.iterations <= 120, "{}", st.iterations);
+        let mut r = vec![0.0; k.nrows()];
+        assert!(residual_into(&k, &rhs, &x, &mut r) <= 1e-8 * vo::norm(&rhs));
+        // The pressure stays mean-free.
+        assert!(
+            x[nu..].iter().sum::<f64>().abs() < 1e-8 * vo::norm(&x[nu..]) * (x.len() as f64).sqrt()
+        );
+    }
+
     /// Dense inverse of a small SPD matrix, as an operator (test preconditioner).
     struct DenseInverse {
         n: usize,
