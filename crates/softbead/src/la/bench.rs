@@ -20,6 +20,7 @@
 //! - diagnostics: `STOKES_ROT=1` adds an exact correction on the inclusion's rigid
 //!   rotations ([`super::ops::SubspaceCorrection`]), `STOKES_VAMG=3|6` uses AMG on
 //!   the vector block with translations / rigid-body modes instead,
+//!   `STOKES_SDC=1` one AMG per diagonal block `A_cc` of the vector operator,
 //!   `STOKES_VELOCITY_CG=1` first runs CG on the velocity block alone.
 //!
 //! Times are wall clock and CPU (both threads); on a shared machine the CPU
@@ -108,6 +109,33 @@ fn amg_params_from_env() -> AmgParams {
         filter_weak_connections: env("AMG_FILTER", d.filter_weak_connections),
         single_precision: env("AMG_SINGLE", d.single_precision),
         ..d
+    }
+}
+
+/// Separate scalar operators for the interleaved components of a vector.
+struct Components(Vec<Amg>);
+
+impl LinearOperator for Components {
+    fn nrows(&self) -> usize {
+        self.0.iter().map(|a| a.size()).sum()
+    }
+    fn ncols(&self) -> usize {
+        self.nrows()
+    }
+    fn apply_into(&self, x: &[f64], y: &mut [f64]) {
+        let k = self.0.len();
+        let n = x.len() / k;
+        let mut xc = vec![0.0; n];
+        let mut yc = vec![0.0; n];
+        for (c, a) in self.0.iter().enumerate() {
+            for i in 0..n {
+                xc[i] = x[k * i + c];
+            }
+            a.apply_into(&xc, &mut yc);
+            for i in 0..n {
+                y[k * i + c] = yc[i];
+            }
+        }
     }
 }
 
@@ -244,9 +272,34 @@ fn stokes() {
         );
         v
     });
-    let velocity: &dyn LinearOperator = match &vector_amg {
-        Some(v) => v,
-        None => &velocity_scalar,
+    // STOKES_SDC=1: separate displacement components, an AMG for each diagonal
+    // block A_cc of the vector operator.
+    let sdc = (env::<u8>("STOKES_SDC", 0) == 1).then(|| {
+        let a_block = super::test_problems::leading_block(&k, nu);
+        let blocks: Vec<Amg> = (0..3)
+            .map(|c| {
+                let rows: Vec<Vec<(u32, f64)>> = (0..nu / 3)
+                    .map(|i| {
+                        let (cols, vals) = a_block.row(3 * i + c);
+                        cols.iter()
+                            .zip(vals)
+                            .filter(|(&j, _)| j as usize % 3 == c)
+                            .map(|(&j, &v)| (j / 3, v))
+                            .collect()
+                    })
+                    .collect();
+                Amg::from_matrix(
+                    &super::test_problems::from_rows(nu / 3, rows),
+                    &amg_params_from_env(),
+                )
+            })
+            .collect();
+        Components(blocks)
+    });
+    let velocity: &dyn LinearOperator = match (&vector_amg, &sdc) {
+        (Some(v), _) => v,
+        (None, Some(s)) => s,
+        _ => &velocity_scalar,
     };
     // Optional exact correction on the rigid rotations of the ball (STOKES_ROT=1).
     let rot = env::<u8>("STOKES_ROT", 0);
