@@ -91,6 +91,8 @@ pub struct StepReport {
 
 /// Fixed data of one mesh, rebuilt after remeshing.
 struct MeshData {
+    /// The last Stokes solution (initial guess of the next solve).
+    last_solution: Option<Vec<f64>>,
     periodic: PeriodicMap,
     interface: Vec<crate::mesh::TaggedFace>,
     stokes: StokesSpace,
@@ -283,8 +285,13 @@ impl Simulation {
         );
         self.times.assembly += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let mut x = vec![0.0; rhs.len()];
         let refactorise = self.state.step % p.refactor_every.max(1) == 0;
+        // Start from the previous step's solution, except where the solver is
+        // renewed (restarts begin there, so they repeat the same iterates).
+        let mut x = match (&data.last_solution, refactorise) {
+            (Some(prev), false) => prev.clone(),
+            _ => vec![0.0; rhs.len()],
+        };
         if refactorise || data.solver.needs_preconditioner() {
             data.solver
                 .update_preconditioner(&data.stokes, mesh, &data.viscosity);
@@ -293,6 +300,7 @@ impl Simulation {
             .solver
             .solve(&data.stokes, &data.matrix, &rhs, &mut x, refactorise)?;
         let fields = data.stokes.unpack(&x, boundary);
+        data.last_solution = Some(x.clone());
         self.times.stokes_solve += t.elapsed().as_secs_f64();
         if !x.iter().all(|v| v.is_finite()) {
             return Err(self.breakdown("non-finite velocity or pressure"));
@@ -523,6 +531,7 @@ impl MeshData {
         let viscosity = vec![1.0; mesh.num_cells()];
         let interface = mesh.interface_faces();
         Ok(MeshData {
+            last_solution: None,
             periodic,
             interface,
             stokes,
