@@ -6,8 +6,16 @@
 //! Layers, from the ground up (an import may only run down this list):
 //! - [`la`], [`mesh`]: sparse linear algebra; tetrahedral meshes, periodicity, meshers;
 //! - [`fem`]: quadrature, P1/P2 elements, dofmaps, assembly, element kernels;
-//! - [`physics`], [`analysis`]: constitutive models; particle shape metrics;
-//! - [`io`]: VTU/PVD and CSV writers over `std::io::Write`.
+//! - [`physics`], [`ale`], [`analysis`]: constitutive models; mesh motion,
+//!   remeshing and field transfer; particle shape metrics;
+//! - [`sim`]: the serialisable state and one time step;
+//! - [`io`]: VTU/PVD and CSV writers over `std::io::Write`;
+//! - [`verification`], [`bench`]: the checks of `softbead verify` and the timed
+//!   reference problems of `softbead bench`.
+
+// Element kernels index small fixed-size arrays in the tensor notation of their
+// weak forms (`a[3i + a][3j + b]`); iterator rewrites would hide that.
+#![allow(clippy::needless_range_loop)]
 
 pub mod ale;
 pub mod analysis;

@@ -369,7 +369,7 @@ impl Simulation {
             .iter()
             .map(sym_min_eigenvalue)
             .fold(f64::INFINITY, f64::min);
-        if !(min_eig_b > 0.0) {
+        if min_eig_b.is_nan() || min_eig_b <= 0.0 {
             return Err(self.breakdown(&format!(
                 "B lost positive definiteness (smallest eigenvalue {min_eig_b:.3e})"
             )));
