@@ -17,9 +17,7 @@ use crate::fem::stokes_solver::{
     StokesSolveError, StokesSolveStats, StokesSolver, StokesSolverKind,
 };
 use crate::la::CsrMatrix;
-use crate::mesh::{
-    periodic::PeriodicMap, structured::box_mesh, BoxDomain, Point, QuadraticMesh, Subdomain,
-};
+use crate::mesh::{periodic::PeriodicMap, structured::box_mesh, BoxDomain, Point, QuadraticMesh};
 use std::time::Instant;
 
 /// Shear rate of the reference problem.
@@ -77,12 +75,7 @@ pub fn run(
     let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
     let is_wall = |x: Point| (x[1].abs() - 2.0).abs() < 1e-9;
     let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
-    let viscosity: Vec<f64> = mesh
-        .linear
-        .cell_subdomain
-        .iter()
-        .map(|s| if *s == Subdomain::Particle { k } else { 1.0 })
-        .collect();
+    let viscosity = mesh.linear.per_subdomain([1.0, k]);
     let setup_s = t0.elapsed().as_secs_f64();
 
     let couette = |x: Point| [SHEAR_RATE * x[1], 0.0, 0.0];
@@ -114,15 +107,7 @@ pub fn run(
     let solve_s = t.elapsed().as_secs_f64();
 
     let fields = space.unpack(&x, couette);
-    let couette_error = fields
-        .velocity
-        .iter()
-        .zip(&space.velocity_position)
-        .map(|(u, p)| {
-            let e = couette(*p);
-            (0..3).map(|i| (u[i] - e[i]).abs()).fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
+    let couette_error = space.max_nodal_error(&fields.velocity, couette);
     let diss = dissipation(&mesh, &space.velocity, &fields.velocity, &viscosity);
     let nodes = (4 * ny + 1) * (2 * ny + 1) * (4 * ny + 1);
     let vertices = (2 * ny + 1) * (ny + 1) * (2 * ny + 1);

@@ -126,6 +126,18 @@ impl StokesSpace {
         3 * self.velocity.num_dofs() + self.pressure.num_dofs()
     }
 
+    /// Largest nodal velocity error of `velocity` (per P2 node dof) against `exact`.
+    pub fn max_nodal_error(&self, velocity: &[[f64; 3]], exact: impl Fn(Point) -> [f64; 3]) -> f64 {
+        velocity
+            .iter()
+            .zip(&self.velocity_position)
+            .map(|(u, p)| {
+                let e = exact(*p);
+                (0..3).map(|k| (u[k] - e[k]).abs()).fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Expected pivot signs of the saddle-point matrix (+ velocity, − pressure).
     pub fn pivot_signs(&self) -> Vec<i8> {
         let mut s = vec![1i8; self.num_unknowns()];
@@ -509,92 +521,5 @@ pub fn assemble_stokes(
     });
     if let Some(p) = pinned {
         sink.add_matrix(p, p as u32, 1.0);
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::la::direct::SymmetricDirectSolver;
-    use crate::mesh::{structured::box_mesh, BoxDomain};
-
-    /// Two-layer Couette flow: viscosity `mu_low` below `y = 0`, `mu_high` above;
-    /// the exact profile is piecewise linear with a kink on the mesh plane y = 0,
-    /// so P2 reproduces it to round-off.
-    fn layered_couette_error(mu_low: f64, mu_high: f64) -> (f64, f64) {
-        let d = BoxDomain::new(4.0, 2.0, 4.0);
-        let lin = box_mesh(d, [4, 4, 4], |p| p[1] > 0.0);
-        let mesh = QuadraticMesh::straight(lin);
-        let per = PeriodicMap::new(&mesh.linear).unwrap();
-        let h = d.height;
-        let is_wall = |x: Point| (x[1].abs() - 0.5 * h).abs() < 1e-9;
-        let space = StokesSpace::new(&mesh, &per, is_wall, PressureLevel::Pin);
-        let viscosity: Vec<f64> = mesh
-            .linear
-            .cell_subdomain
-            .iter()
-            .map(|s| {
-                if *s == Subdomain::Particle {
-                    mu_high
-                } else {
-                    mu_low
-                }
-            })
-            .collect();
-        // Shear stress τ from continuity of u at y = 0 with u(±1) = ±1.
-        let tau = 2.0 / (1.0 / mu_low + 1.0 / mu_high);
-        let exact = move |x: Point| {
-            let ux = if x[1] < 0.0 {
-                -1.0 + tau / mu_low * (x[1] + 1.0)
-            } else {
-                1.0 - tau / mu_high * (1.0 - x[1])
-            };
-            [ux, 0.0, 0.0]
-        };
-        let problem = StokesProblem {
-            viscosity: &viscosity,
-            boundary: &exact,
-            body_force: None,
-            stress: None,
-        };
-        let mut a = CsrMatrix::zeros(space.pattern.clone());
-        let mut b = vec![0.0; space.num_unknowns()];
-        assemble_stokes(
-            &space,
-            &mesh,
-            &problem,
-            &StokesQuadrature::default(),
-            Some(&mut a),
-            &mut b,
-        );
-        let mut solver =
-            SymmetricDirectSolver::analyse(space.pattern.clone(), space.pivot_signs()).unwrap();
-        solver.factorize(&a).unwrap();
-        let mut x = vec![0.0; b.len()];
-        solver.solve_into(&a, &b, &mut x).unwrap();
-        let fields = space.unpack(&x, exact);
-        let verr = fields
-            .velocity
-            .iter()
-            .zip(&space.velocity_position)
-            .map(|(u, p)| {
-                let e = exact(*p);
-                (0..3).map(|k| (u[k] - e[k]).abs()).fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
-        let perr = fields.pressure.iter().map(|p| p.abs()).fold(0.0, f64::max);
-        (verr, perr)
-    }
-
-    #[test]
-    fn couette_is_exact() {
-        let (v, p) = layered_couette_error(1.0, 1.0);
-        assert!(v < 1e-12 && p < 1e-10, "velocity error {v}, pressure {p}");
-    }
-
-    #[test]
-    fn layered_couette_with_viscosity_jump_is_exact() {
-        let (v, p) = layered_couette_error(1.0, 100.0);
-        assert!(v < 1e-11 && p < 1e-8, "velocity error {v}, pressure {p}");
     }
 }

@@ -223,6 +223,14 @@ impl TetMesh {
         self.cells[c].map(|v| self.vertices[v as usize])
     }
 
+    /// A per-cell value from a per-subdomain one (`[matrix, particle]`).
+    pub fn per_subdomain(&self, values: [f64; 2]) -> Vec<f64> {
+        self.cell_subdomain
+            .iter()
+            .map(|s| values[s.index()])
+            .collect()
+    }
+
     /// Number of cells in each subdomain.
     pub fn num_cells_per_subdomain(&self) -> [usize; 2] {
         let mut n = [0; 2];

@@ -582,39 +582,3 @@ fn mean_particle_velocity(
     }
     sum.map(|s| s / particle_volume)
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::mesh::structured::box_mesh;
-
-    /// A box filled with particle material, sheared by the walls: homogeneous
-    /// start-up of shear, `τ_xy = G_p γ`, `N1 = G_p γ²`, `N2 = 0`.
-    #[test]
-    fn homogeneous_startup_of_shear_of_the_particle_material() {
-        let params = Parameters {
-            capillary: 0.5,
-            dt: 0.05,
-            confinement: 0.5,
-            ..Parameters::default()
-        };
-        let domain = BoxDomain::new(4.0, params.height(), 4.0);
-        let mesh = QuadraticMesh::straight(box_mesh(domain, [3, 3, 3], |_| true));
-        let mut sim = Simulation::with_mesh(params.clone(), mesh).unwrap();
-        for _ in 0..20 {
-            sim.step().unwrap();
-        }
-        let gamma = sim.state.strain;
-        let gp = params.modulus();
-        for tau in sim.particle_stress() {
-            assert!(
-                (tau[3] - gp * gamma).abs() < 1e-8,
-                "tau_xy {} vs {}",
-                tau[3],
-                gp * gamma
-            );
-            assert!(((tau[0] - tau[1]) - gp * gamma * gamma).abs() < 1e-8);
-            assert!((tau[1] - tau[2]).abs() < 1e-8);
-        }
-    }
-}

@@ -43,3 +43,13 @@ pub fn homogeneous_startup() -> Vec<Check> {
         Check::below("particle-startup/N2-over-N1", e_n2, 1e-9).with_detail(detail),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn homogeneous_startup_passes() {
+        for c in super::homogeneous_startup() {
+            assert!(c.passed, "{c:?}");
+        }
+    }
+}

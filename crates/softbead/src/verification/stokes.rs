@@ -17,7 +17,7 @@ use crate::mesh::gmsh::Gmsh;
 use crate::mesh::mesher::{MeshSizes, Mesher};
 use crate::mesh::periodic::PeriodicMap;
 use crate::mesh::surface::SurfaceMesh;
-use crate::mesh::{structured::box_mesh, BoxDomain, Point, QuadraticMesh, Subdomain};
+use crate::mesh::{structured::box_mesh, BoxDomain, Point, QuadraticMesh};
 
 /// Radial projection onto the sphere of radius `r` about `c`.
 pub fn onto_sphere(c: Point, r: f64) -> impl Fn(Point) -> Point {
@@ -48,21 +48,6 @@ pub fn sphere_in_box(
         .mesh(&domain, &surface, &sizes)
         .map_err(|e| e.to_string())?;
     Ok(QuadraticMesh::curved(lin, onto_sphere([0.0; 3], 1.0)))
-}
-
-fn max_nodal_error(
-    space: &StokesSpace,
-    velocity: &[[f64; 3]],
-    exact: impl Fn(Point) -> [f64; 3],
-) -> f64 {
-    velocity
-        .iter()
-        .zip(&space.velocity_position)
-        .map(|(u, p)| {
-            let e = exact(*p);
-            (0..3).map(|i| (u[i] - e[i]).abs()).fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max)
 }
 
 /// Couette flow: on the structured reference box, on the unstructured
@@ -103,7 +88,7 @@ pub fn couette() -> Vec<Check> {
                 Ok((f, _)) => out.push(
                     Check::below(
                         "couette/sphere-mesh-ratio-1",
-                        max_nodal_error(&space, &f.velocity, couette),
+                        space.max_nodal_error(&f.velocity, couette),
                         1e-10,
                     )
                     .with_detail(format!(
@@ -124,18 +109,7 @@ pub fn couette() -> Vec<Check> {
     let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
     let space = StokesSpace::new(&mesh, &periodic, is_wall(2.0), PressureLevel::Pin);
     let (mu_low, mu_high) = (1.0, 100.0);
-    let mu: Vec<f64> = mesh
-        .linear
-        .cell_subdomain
-        .iter()
-        .map(|s| {
-            if *s == Subdomain::Particle {
-                mu_high
-            } else {
-                mu_low
-            }
-        })
-        .collect();
+    let mu = mesh.linear.per_subdomain([mu_low, mu_high]);
     let tau = 2.0 / (1.0 / mu_low + 1.0 / mu_high);
     let layered = move |x: Point| {
         let ux = if x[1] < 0.0 {
@@ -156,7 +130,7 @@ pub fn couette() -> Vec<Check> {
     ) {
         Ok((f, _)) => out.push(Check::below(
             "couette/two-layer-ratio-100",
-            max_nodal_error(&space, &f.velocity, layered),
+            space.max_nodal_error(&f.velocity, layered),
             1e-10,
         )),
         Err(e) => out.push(failed("couette/two-layer-ratio-100", e)),
@@ -218,18 +192,7 @@ pub fn manufactured_viscosity_jump() -> Vec<Check> {
             Ok(m) => m,
             Err(e) => return vec![failed("mms-viscosity-jump/mesh", e)],
         };
-        let mu: Vec<f64> = mesh
-            .linear
-            .cell_subdomain
-            .iter()
-            .map(|s| {
-                if *s == Subdomain::Particle {
-                    MU_IN
-                } else {
-                    MU_OUT
-                }
-            })
-            .collect();
+        let mu = mesh.linear.per_subdomain([MU_OUT, MU_IN]);
         let periodic = PeriodicMap::none(mesh.num_vertices());
         let (lo, hi) = (domain.min(), domain.max());
         let on_boundary = move |x: Point| {
@@ -299,4 +262,14 @@ pub fn manufactured_viscosity_jump() -> Vec<Check> {
             .with_detail("first to last level"),
     );
     out
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn couette_checks_pass() {
+        for c in super::couette() {
+            assert!(c.passed, "{c:?}");
+        }
+    }
 }
