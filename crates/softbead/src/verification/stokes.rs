@@ -75,29 +75,32 @@ pub fn couette() -> Vec<Check> {
             let periodic =
                 PeriodicMap::new(&mesh.linear).expect("mesher guarantees matching faces");
             let space = StokesSpace::new(&mesh, &periodic, is_wall(4.0), PressureLevel::Pin);
-            let mu = vec![1.0; mesh.num_cells()];
-            match solve_stokes(
-                &space,
-                &mesh,
-                &mu,
-                &couette,
-                None,
-                StokesSolverKind::Direct,
-                1e-12,
-            ) {
-                Ok((f, _)) => out.push(
-                    Check::below(
-                        "couette/sphere-mesh-ratio-1",
-                        space.max_nodal_error(&f.velocity, couette),
-                        1e-10,
-                    )
-                    .with_detail(format!(
-                        "{} cells, {} dofs",
-                        mesh.num_cells(),
-                        space.num_dofs()
-                    )),
-                ),
-                Err(e) => out.push(failed("couette/sphere-mesh-ratio-1", e)),
+            // Both phases at the same viscosity, 1 and 100 (the split pressure and the
+            // curved cells must not disturb the exact linear flow at any scale).
+            for (name, level) in [
+                ("couette/sphere-mesh-ratio-1", 1.0),
+                ("couette/sphere-mesh-both-phases-100", 100.0),
+            ] {
+                let mu = vec![level; mesh.num_cells()];
+                match solve_stokes(
+                    &space,
+                    &mesh,
+                    &mu,
+                    &couette,
+                    None,
+                    StokesSolverKind::Direct,
+                    1e-12,
+                ) {
+                    Ok((f, _)) => out.push(
+                        Check::below(name, space.max_nodal_error(&f.velocity, couette), 1e-10)
+                            .with_detail(format!(
+                                "{} cells, {} dofs",
+                                mesh.num_cells(),
+                                space.num_dofs()
+                            )),
+                    ),
+                    Err(e) => out.push(failed(name, e)),
+                }
             }
         }
         Err(e) => out.push(failed("couette/sphere-mesh-ratio-1", e)),
