@@ -698,29 +698,10 @@ mod tests {
     /// VTK_QUADRATIC_TRIANGLE edge nodes 3..5.
     const VTK_TRIANGLE_EDGES: [[usize; 2]; 3] = [[0, 1], [1, 2], [2, 0]];
 
-    /// Gauss–Legendre nodes and weights on [0, 1] (Newton on the Legendre recurrence).
+    /// Gauss–Legendre nodes and weights on [0, 1].
     fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
-        (0..n)
-            .map(|i| {
-                let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
-                let mut dp = 0.0;
-                for _ in 0..100 {
-                    let (mut p0, mut p1) = (1.0, x);
-                    for k in 2..=n {
-                        let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                        p0 = p1;
-                        p1 = p2;
-                    }
-                    dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                    let step = p1 / dp;
-                    x -= step;
-                    if step.abs() < 1e-16 {
-                        break;
-                    }
-                }
-                (0.5 * (1.0 - x), 1.0 / ((1.0 - x * x) * dp * dp))
-            })
-            .collect()
+        let (x, w) = crate::fem::quadrature::gauss_legendre_01(n);
+        x.into_iter().zip(w).collect()
     }
 
     /// Collapsed-product rule on the reference tetrahedron: `n` Gauss points per
