@@ -216,6 +216,7 @@ pub fn remesh(
             *mesh.node_mut(node) = old.node(old_node);
         }
     }
+    straighten_folded_cells(&mut mesh);
     let health = mesh_health(&mesh);
     // Written so that NaN fails.
     let good_ratio = health.min_radius_ratio >= min_quality;
@@ -240,6 +241,51 @@ pub fn remesh(
         }
     }
     Ok(mesh)
+}
+
+/// Relative Jacobian below which a fresh curved cell is repaired.
+const REPAIR_RELATIVE_DET_J: f64 = 0.05;
+
+/// Passes of the repair.
+const REPAIR_PASSES: usize = 6;
+
+/// A fresh volume mesh may put a thin cell against a strongly curved (or wrinkled)
+/// piece of the kept surface, so that the curved face folds the cell (`relative_det_j`
+/// maps a NaN or non-positive mean to −∞, so such cells count as folded). Such cells'
+/// curved edge nodes are moved halfway to their chords' midpoints, pass after pass,
+/// until every curved cell has `det J / mean det J ≥ 0.05` (the surface then
+/// changes there by at most the edges' bulge; elsewhere it is kept exactly).
+fn straighten_folded_cells(mesh: &mut QuadraticMesh) {
+    let samples = JacobianSamples::new();
+    for _ in 0..REPAIR_PASSES {
+        let folded: Vec<usize> = (0..mesh.num_cells())
+            .into_par_iter()
+            .filter(|&c| {
+                !mesh.is_affine(c)
+                    && samples.relative_det_j(&mesh.cell_geometry(c)) < REPAIR_RELATIVE_DET_J
+            })
+            .collect();
+        if folded.is_empty() {
+            break;
+        }
+        for c in folded {
+            let nodes = mesh.cell_nodes[c];
+            for (k, [a, b]) in crate::mesh::TET_EDGES.iter().enumerate() {
+                let (pa, pb) = (mesh.node(nodes[*a]), mesh.node(nodes[*b]));
+                let p = mesh.node_mut(nodes[4 + k]);
+                let mid = [
+                    0.5 * (pa[0] + pb[0]),
+                    0.5 * (pa[1] + pb[1]),
+                    0.5 * (pa[2] + pb[2]),
+                ];
+                if *p != mid {
+                    for d in 0..3 {
+                        p[d] = 0.5 * (p[d] + mid[d]);
+                    }
+                }
+            }
+        }
+    }
 }
 
 fn centroid(mesh: &TetMesh, c: usize) -> Point {
@@ -677,10 +723,23 @@ mod tests {
         println!("bent: {h:?}");
         assert!(h.min_relative_det_j < 0.0);
         assert!(needs_remesh(&bent, 0.01).is_some());
-        assert!(matches!(
-            remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
-            Err(RemeshError::InvertedCurvedCell { .. })
-        ));
+        // The remesh repairs the folded cells by straightening their curved edges
+        // (the surface changes only at that edge).
+        let repaired = remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01).expect("repaired");
+        let health = mesh_health(&repaired);
+        assert!(
+            health.min_relative_det_j >= REPAIR_RELATIVE_DET_J,
+            "{health:?}"
+        );
+        let volume = |m: &QuadraticMesh| {
+            crate::analysis::shape::shape_metrics(&crate::analysis::shape::particle_surface(m))
+                .volume
+        };
+        let (before, after) = (volume(&bent), volume(&repaired));
+        assert!(
+            ((after - before) / before).abs() < 1e-2,
+            "volume {before} -> {after}"
+        );
         // The mesher's own errors pass through: a wall too close.
         let mut tight = base().clone();
         tight.linear.domain.height = 2.05;
