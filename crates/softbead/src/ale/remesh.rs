@@ -216,8 +216,21 @@ pub fn remesh(
             *mesh.node_mut(node) = old.node(old_node);
         }
     }
+    let volume = |m: &QuadraticMesh| {
+        crate::analysis::shape::shape_metrics(&crate::analysis::shape::particle_surface(m)).volume
+    };
+    let kept_volume = volume(&mesh);
     straighten_folded_cells(&mut mesh);
     let health = mesh_health(&mesh);
+    let repaired_volume = volume(&mesh);
+    if (repaired_volume / kept_volume - 1.0).abs() > MAX_REPAIR_VOLUME_CHANGE {
+        let cell = health.worst_curved_cell.unwrap_or(0);
+        return Err(RemeshError::InvertedCurvedCell {
+            cell,
+            relative_det_j: health.min_relative_det_j,
+            centroid: centroid(&mesh.linear, cell),
+        });
+    }
     // Written so that NaN fails.
     let good_ratio = health.min_radius_ratio >= min_quality;
     let positive_det_j = health.min_relative_det_j > 0.0;
@@ -245,6 +258,10 @@ pub fn remesh(
 
 /// Relative Jacobian below which a fresh curved cell is repaired.
 const REPAIR_RELATIVE_DET_J: f64 = 0.05;
+
+/// Largest relative change of the particle volume the repair may cause; a remesh
+/// needing more fails (the surface is then too distorted to be kept).
+const MAX_REPAIR_VOLUME_CHANGE: f64 = 2e-4;
 
 /// Passes of the repair.
 const REPAIR_PASSES: usize = 6;
@@ -723,23 +740,12 @@ mod tests {
         println!("bent: {h:?}");
         assert!(h.min_relative_det_j < 0.0);
         assert!(needs_remesh(&bent, 0.01).is_some());
-        // The remesh repairs the folded cells by straightening their curved edges
-        // (the surface changes only at that edge).
-        let repaired = remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01).expect("repaired");
-        let health = mesh_health(&repaired);
-        assert!(
-            health.min_relative_det_j >= REPAIR_RELATIVE_DET_J,
-            "{health:?}"
-        );
-        let volume = |m: &QuadraticMesh| {
-            crate::analysis::shape::shape_metrics(&crate::analysis::shape::particle_surface(m))
-                .volume
-        };
-        let (before, after) = (volume(&bent), volume(&repaired));
-        assert!(
-            ((after - before) / before).abs() < 1e-2,
-            "volume {before} -> {after}"
-        );
+        // A fold this deep cannot be repaired without changing the particle volume
+        // by more than MAX_REPAIR_VOLUME_CHANGE: the remesh fails, typed.
+        assert!(matches!(
+            remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
+            Err(RemeshError::InvertedCurvedCell { .. })
+        ));
         // The mesher's own errors pass through: a wall too close.
         let mut tight = base().clone();
         tight.linear.domain.height = 2.05;
