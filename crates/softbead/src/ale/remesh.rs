@@ -67,6 +67,15 @@ pub enum RemeshError {
         /// Its centroid (of the vertices).
         centroid: Point,
     },
+    /// Unfolding the cells that the kept curved surface folds would change the
+    /// particle volume by more than allowed: the surface is too distorted to keep.
+    #[error("the new mesh folds against the particle surface, and straightening the folded edges would change the particle volume by {relative_change:.2e} (allowed {allowed:.0e})")]
+    RepairChangesVolume {
+        /// Relative volume change the repair would cause.
+        relative_change: f64,
+        /// The allowed change.
+        allowed: f64,
+    },
 }
 
 /// The faces between a particle and a matrix cell, as (particle cell, local face);
@@ -223,12 +232,11 @@ pub fn remesh(
     straighten_folded_cells(&mut mesh);
     let health = mesh_health(&mesh);
     let repaired_volume = volume(&mesh);
-    if (repaired_volume / kept_volume - 1.0).abs() > MAX_REPAIR_VOLUME_CHANGE {
-        let cell = health.worst_curved_cell.unwrap_or(0);
-        return Err(RemeshError::InvertedCurvedCell {
-            cell,
-            relative_det_j: health.min_relative_det_j,
-            centroid: centroid(&mesh.linear, cell),
+    let relative_change = (repaired_volume / kept_volume - 1.0).abs();
+    if relative_change > MAX_REPAIR_VOLUME_CHANGE {
+        return Err(RemeshError::RepairChangesVolume {
+            relative_change,
+            allowed: MAX_REPAIR_VOLUME_CHANGE,
         });
     }
     // Written so that NaN fails.
@@ -744,7 +752,7 @@ mod tests {
         // by more than MAX_REPAIR_VOLUME_CHANGE: the remesh fails, typed.
         assert!(matches!(
             remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
-            Err(RemeshError::InvertedCurvedCell { .. })
+            Err(RemeshError::RepairChangesVolume { .. })
         ));
         // The mesher's own errors pass through: a wall too close.
         let mut tight = base().clone();
