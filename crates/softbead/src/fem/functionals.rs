@@ -6,32 +6,10 @@
 //! exactly, and quadrature error stays far below discretisation error otherwise.
 
 use super::dofmap::DofMap;
-use super::element::{map_point, MapAtPoint, Tabulation, P2_NODES};
+use super::element::{map_point, p2_gradient, p2_value, MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use crate::mesh::{Point, QuadraticMesh};
 use rayon::prelude::*;
-
-/// A P2 vector field's value and gradient at a reference point of a cell.
-#[inline]
-fn p2_vector_at(
-    values: &[[f64; 3]],
-    dofs: &[u32],
-    phi: &[f64; P2_NODES],
-    grads: &[[f64; 3]; P2_NODES],
-) -> ([f64; 3], [[f64; 3]; 3]) {
-    let mut u = [0.0; 3];
-    let mut gu = [[0.0; 3]; 3]; // gu[i][j] = ∂u_j/∂x_i
-    for k in 0..P2_NODES {
-        let uk = values[dofs[k] as usize];
-        for j in 0..3 {
-            u[j] += phi[k] * uk[j];
-            for i in 0..3 {
-                gu[i][j] += grads[k][i] * uk[j];
-            }
-        }
-    }
-    (u, gu)
-}
 
 /// Sums `f(cell, x_q, w_q, φ, ∇φ, ψ)` over all quadrature points of all cells, in parallel.
 fn integrate<F>(mesh: &QuadraticMesh, tab: &Tabulation, f: F) -> f64
@@ -82,13 +60,13 @@ pub fn vector_errors(
     exact_grad: impl Fn(usize, Point) -> [[f64; 3]; 3] + Sync,
 ) -> (f64, f64) {
     let tab = default_tabulation();
-    let l2 = integrate(mesh, &tab, |c, x, w, phi, grads, _| {
-        let (u, _) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+    let l2 = integrate(mesh, &tab, |c, x, w, phi, _, _| {
+        let u = p2_value(values, dofmap.cell(c), phi);
         let e = exact(c, x);
         w * (0..3).map(|j| (u[j] - e[j]).powi(2)).sum::<f64>()
     });
-    let h1 = integrate(mesh, &tab, |c, x, w, phi, grads, _| {
-        let (_, gu) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+    let h1 = integrate(mesh, &tab, |c, x, w, _, grads, _| {
+        let gu = p2_gradient(values, dofmap.cell(c), grads);
         let ge = exact_grad(c, x);
         w * (0..3)
             .flat_map(|i| (0..3).map(move |j| (i, j)))
@@ -132,8 +110,8 @@ pub fn dissipation(
     viscosity: &[f64],
 ) -> f64 {
     let tab = default_tabulation();
-    integrate(mesh, &tab, |c, _, w, phi, grads, _| {
-        let (_, gu) = p2_vector_at(values, dofmap.cell(c), phi, grads);
+    integrate(mesh, &tab, |c, _, w, _, grads, _| {
+        let gu = p2_gradient(values, dofmap.cell(c), grads);
         let mut ee = 0.0;
         for i in 0..3 {
             for j in 0..3 {

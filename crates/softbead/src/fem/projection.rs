@@ -143,35 +143,3 @@ impl Projector {
         Ok(out)
     }
 }
-
-/// The gradient `[i][j] = ∂u_j/∂x_i` of a P2 vector field at a quadrature point.
-#[inline]
-pub fn p2_gradient(
-    values: &[[f64; 3]],
-    dofs: &[u32],
-    grads: &[[f64; 3]; P2_NODES],
-) -> [[f64; 3]; 3] {
-    let mut g = [[0.0; 3]; 3];
-    for k in 0..P2_NODES {
-        let u = values[dofs[k] as usize];
-        for i in 0..3 {
-            for j in 0..3 {
-                g[i][j] += grads[k][i] * u[j];
-            }
-        }
-    }
-    g
-}
-
-/// A P2 vector field's value at a quadrature point.
-#[inline]
-pub fn p2_value(values: &[[f64; 3]], dofs: &[u32], phi: &[f64; P2_NODES]) -> [f64; 3] {
-    let mut u = [0.0; 3];
-    for k in 0..P2_NODES {
-        let v = values[dofs[k] as usize];
-        for j in 0..3 {
-            u[j] += phi[k] * v[j];
-        }
-    }
-    u
-}

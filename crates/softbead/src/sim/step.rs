@@ -4,9 +4,9 @@
 use super::{Parameters, State};
 use crate::ale::motion::{advance_mesh, MeshMotion};
 use crate::analysis::shape::{shape_metrics, ShapeMetrics};
-use crate::fem::element::P2_NODES;
+use crate::fem::element::{p2_gradient, p2_value, P2_NODES};
 use crate::fem::functionals::volume;
-use crate::fem::projection::{p2_gradient, p2_value, Projector};
+use crate::fem::projection::Projector;
 use crate::fem::stokes::{
     assemble_stokes, PressureLevel, StokesFields, StokesProblem, StokesQuadrature, StokesSpace,
 };
