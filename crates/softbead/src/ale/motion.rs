@@ -21,7 +21,7 @@
 //!   once per mesh. Interior edge nodes stay at their edge midpoints (affine cells).
 
 use crate::fem::assembly::{Colouring, SharedSink};
-use crate::fem::element::{invert3, p2_triangle, MapAtPoint, BARYCENTRIC_GRAD};
+use crate::fem::element::{affine_jacobian, invert3, p2_triangle, MapAtPoint, BARYCENTRIC_GRAD};
 use crate::fem::quadrature::Quadrature;
 use crate::la::direct::{DirectError, SymmetricDirectSolver};
 use crate::la::{CsrMatrix, SparsityPattern};
@@ -371,15 +371,7 @@ pub fn advance_mesh(mesh: &mut QuadraticMesh, velocity: &MeshVelocity, dt: f64) 
 
 /// Volume and P1 basis gradients of a straight tetrahedron.
 fn p1_gradients(p: [Point; 4]) -> (f64, [[f64; 3]; 4]) {
-    let e1 = sub(p[1], p[0]);
-    let e2 = sub(p[2], p[0]);
-    let e3 = sub(p[3], p[0]);
-    let j = [
-        [e1[0], e2[0], e3[0]],
-        [e1[1], e2[1], e3[1]],
-        [e1[2], e2[2], e3[2]],
-    ];
-    let (det, inv_j) = invert3(j);
+    let (det, inv_j) = invert3(affine_jacobian(p));
     let map = MapAtPoint { det_j: det, inv_j };
     let grads = std::array::from_fn(|i| map.gradient(BARYCENTRIC_GRAD[i]));
     (det / 6.0, grads)

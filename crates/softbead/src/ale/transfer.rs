@@ -40,8 +40,8 @@
 //! periodically into it.
 
 use crate::fem::element::{
-    barycentric, invert3, map_point, p2_ref_gradients, p2_reference_nodes, p2_values, MapAtPoint,
-    P2_NODES,
+    affine_jacobian, barycentric, invert3, map_point, p2_ref_gradients, p2_reference_nodes,
+    p2_values, MapAtPoint, P2_NODES,
 };
 use crate::fem::subdomain::SubdomainSpace;
 use crate::mesh::{sub, BoxDomain, Point, QuadraticMesh, Subdomain, TET_EDGES};
@@ -499,12 +499,7 @@ fn cell_data(mesh: &QuadraticMesh, c: usize, tolerance: f64) -> CellData {
         lo[a] -= pad;
         hi[a] += pad;
     }
-    let (e1, e2, e3) = (sub(x[1], x[0]), sub(x[2], x[0]), sub(x[3], x[0]));
-    let j = [
-        [e1[0], e2[0], e3[0]],
-        [e1[1], e2[1], e3[1]],
-        [e1[2], e2[2], e3[2]],
-    ];
+    let j = affine_jacobian([x[0], x[1], x[2], x[3]]);
     let (det, inv) = invert3(j);
     let ok = det.is_finite() && det > 0.0 && inv.iter().flatten().all(|v| v.is_finite());
     CellData {
@@ -569,12 +564,7 @@ pub fn project_to_reference(xi: [f64; 3]) -> [f64; 3] {
 
 /// Barycentric coordinates of `p` in the straight tetrahedron `x` (`None` if degenerate).
 fn affine_barycentric(x: [Point; 4], p: Point) -> Option<[f64; 4]> {
-    let (e1, e2, e3) = (sub(x[1], x[0]), sub(x[2], x[0]), sub(x[3], x[0]));
-    let j = [
-        [e1[0], e2[0], e3[0]],
-        [e1[1], e2[1], e3[1]],
-        [e1[2], e2[2], e3[2]],
-    ];
+    let j = affine_jacobian(x);
     let (det, inv) = invert3(j);
     if !(det.is_finite() && det > 0.0) {
         return None;

@@ -171,6 +171,19 @@ pub fn invert3(m: [[f64; 3]; 3]) -> (f64, [[f64; 3]; 3]) {
     (det, inv)
 }
 
+/// Jacobian `J = [x1 − x0, x2 − x0, x3 − x0]` (columns) of the affine map of the
+/// straight tetrahedron with vertices `x`.
+#[inline]
+pub fn affine_jacobian(x: [Point; 4]) -> [[f64; 3]; 3] {
+    let mut j = [[0.0; 3]; 3];
+    for (b, v) in x[1..].iter().enumerate() {
+        for a in 0..3 {
+            j[a][b] = v[a] - x[0][a];
+        }
+    }
+    j
+}
+
 /// Physical position at a reference point.
 #[inline]
 pub fn map_point(nodes: &[Point; P2_NODES], values: &[f64; P2_NODES]) -> Point {

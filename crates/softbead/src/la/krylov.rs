@@ -186,6 +186,25 @@ fn precondition<M: LinearOperator + ?Sized>(
     }
 }
 
+/// The statistics before the first iteration: a breakdown if the initial residual
+/// is not finite, converged if it already meets `target`.
+fn initial_stats(method: KrylovMethod, r0: f64, target: f64) -> Result<SolveStats, SolveError> {
+    let stats = SolveStats {
+        iterations: 0,
+        initial_residual: r0,
+        final_residual: r0,
+        converged: r0 <= target,
+    };
+    if !r0.is_finite() {
+        return Err(SolveError::Breakdown {
+            method,
+            reason: "non-finite initial residual",
+            stats,
+        });
+    }
+    Ok(stats)
+}
+
 /// Preconditioned conjugate gradients for SPD `a` and SPD `precond`.
 ///
 /// Solves `a x = b` starting from the contents of `x`. Returns the statistics on
@@ -212,21 +231,8 @@ where
     let mut p = vec![0.0; n];
     let mut q = vec![0.0; n];
     let r0 = residual_into(a, b, x, &mut r);
-    let mut stats = SolveStats {
-        iterations: 0,
-        initial_residual: r0,
-        final_residual: r0,
-        converged: false,
-    };
-    if !r0.is_finite() {
-        return Err(SolveError::Breakdown {
-            method,
-            reason: "non-finite initial residual",
-            stats,
-        });
-    }
-    if r0 <= target {
-        stats.converged = true;
+    let mut stats = initial_stats(method, r0, target)?;
+    if stats.converged {
         return Ok(stats);
     }
     let cl = vo::chunk_len(n);
@@ -350,21 +356,8 @@ where
     let mut w = vec![0.0; n];
 
     let r0 = residual_into(a, b, x, &mut v);
-    let mut stats = SolveStats {
-        iterations: 0,
-        initial_residual: r0,
-        final_residual: r0,
-        converged: false,
-    };
-    if !r0.is_finite() {
-        return Err(SolveError::Breakdown {
-            method,
-            reason: "non-finite initial residual",
-            stats,
-        });
-    }
-    if r0 <= target {
-        stats.converged = true;
+    let mut stats = initial_stats(method, r0, target)?;
+    if stats.converged {
         return Ok(stats);
     }
     precondition(precond, &v, &mut z, nullspace);
@@ -532,19 +525,7 @@ where
     let mut y = vec![0.0; m];
 
     let r0 = residual_into(a, b, x, &mut basis[0]);
-    let mut stats = SolveStats {
-        iterations: 0,
-        initial_residual: r0,
-        final_residual: r0,
-        converged: false,
-    };
-    if !r0.is_finite() {
-        return Err(SolveError::Breakdown {
-            method,
-            reason: "non-finite initial residual",
-            stats,
-        });
-    }
+    let mut stats = initial_stats(method, r0, target)?;
     let mut beta = r0;
     loop {
         if beta <= target {
