@@ -18,6 +18,8 @@ pub struct SubdomainSpace {
     pub subdomain: Subdomain,
     /// The mesh cells of the subdomain, in mesh order.
     pub cells: Vec<u32>,
+    /// For each mesh cell, its index in `cells`, or `u32::MAX` outside the subdomain.
+    pub local_cell: Vec<u32>,
     /// Cell-to-dof map over `cells` (local cell index `k` is mesh cell `cells[k]`).
     pub dofmap: DofMap,
     /// The master vertex of each dof.
@@ -37,6 +39,10 @@ impl SubdomainSpace {
         let cells: Vec<u32> = (0..lin.num_cells() as u32)
             .filter(|&c| lin.cell_subdomain[c as usize] == subdomain)
             .collect();
+        let mut local_cell = vec![u32::MAX; lin.num_cells()];
+        for (k, &c) in cells.iter().enumerate() {
+            local_cell[c as usize] = k as u32;
+        }
         let mut dof_of_master = vec![u32::MAX; lin.num_vertices()];
         let mut used = vec![false; lin.num_vertices()];
         for &c in &cells {
@@ -71,6 +77,7 @@ impl SubdomainSpace {
         SubdomainSpace {
             subdomain,
             cells,
+            local_cell,
             dofmap,
             vertex,
             dof_of_vertex,

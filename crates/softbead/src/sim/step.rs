@@ -239,7 +239,7 @@ impl Simulation {
         let b = &self.state.left_cauchy_green;
         let g = &self.state.velocity_gradient;
         let particle = &data.particle;
-        let cell_local: Vec<u32> = local_index(mesh.num_cells(), &particle.cells);
+        let cell_local = &particle.local_cell;
         let explicit = |c: usize| -> Option<[Sym3; 4]> {
             let k = cell_local[c];
             if k == u32::MAX {
@@ -324,7 +324,7 @@ impl Simulation {
         // 3. Mesh velocity.
         let t = Instant::now();
         let particle_volume = volume(mesh, |c| cell_local[c] != u32::MAX);
-        let mean_u = mean_particle_velocity(mesh, &data.stokes, u, &cell_local, particle_volume);
+        let mean_u = mean_particle_velocity(mesh, &data.stokes, u, cell_local, particle_volume);
         let node_dof = &data.stokes.node_dof;
         let mesh_velocity =
             data.motion
@@ -544,15 +544,6 @@ impl MeshData {
             viscosity,
         })
     }
-}
-
-/// For each mesh cell, its index in `cells`, or `u32::MAX`.
-fn local_index(num_cells: usize, cells: &[u32]) -> Vec<u32> {
-    let mut out = vec![u32::MAX; num_cells];
-    for (k, &c) in cells.iter().enumerate() {
-        out[c as usize] = k as u32;
-    }
-    out
 }
 
 /// `(1/V) ∫_particle u dV`, the velocity of the particle's centroid.
