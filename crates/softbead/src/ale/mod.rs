@@ -2,5 +2,6 @@
 
 pub mod motion;
 pub mod remesh;
+pub mod surface_remesh;
 pub mod transfer;
 pub mod untangle;

@@ -27,6 +27,7 @@ use crate::fem::quadrature::Quadrature;
 use crate::mesh::mesher::{MeshError, MeshSizes, Mesher};
 use crate::mesh::quality::cell_quality;
 use crate::mesh::surface::SurfaceMesh;
+use super::surface_remesh::{CurvedSurface, SurfaceRemeshReport};
 use crate::mesh::{Point, QuadraticMesh, Subdomain, TetMesh, TET_EDGES, TET_FACES};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -175,18 +176,17 @@ pub fn remesh(
     mesher: &dyn Mesher,
     sizes: &MeshSizes,
     min_quality: f64,
-) -> Result<QuadraticMesh, RemeshError> {
+) -> Result<Remeshed, RemeshError> {
     let old_faces = interface_faces(&old.linear);
     if old_faces.is_empty() {
         return Err(RemeshError::NoParticleSurface);
     }
-    let (surface, old_vertex) = surface_from_faces(&old.linear, &old_faces);
-    let mut old_edge_node: HashMap<[u32; 2], u32> = HashMap::with_capacity(3 * old_faces.len());
-    for &f in &old_faces {
-        for ([a, b], node) in face_edge_nodes(old, f) {
-            old_edge_node.insert([a.min(b), a.max(b)], node);
-        }
+    let mut curved = curved_surface(old, &old_faces);
+    let surface_report = curved.remesh(sizes.at_particle);
+    if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
+        eprintln!("surface remesh {surface_report:?}; after: {:?}", curved.needs_remesh(sizes.at_particle));
     }
+    let surface = curved.flat();
     let lin = mesher.mesh(&old.linear.domain, &surface, sizes)?;
     let changed = |reason: String| RemeshError::SurfaceChanged { reason };
     let np = surface.num_points();
@@ -218,13 +218,12 @@ pub fn remesh(
                     "interface edge ({a}, {b}) has a vertex that is not a surface point"
                 )));
             }
-            let (oa, ob) = (old_vertex[a as usize], old_vertex[b as usize]);
-            let Some(&old_node) = old_edge_node.get(&[oa.min(ob), oa.max(ob)]) else {
+            let Some(position) = curved.edge_node(a, b) else {
                 return Err(changed(format!(
-                    "interface edge ({a}, {b}) is no edge of the old surface"
+                    "interface edge ({a}, {b}) is no edge of the surface"
                 )));
             };
-            *mesh.node_mut(node) = old.node(old_node);
+            *mesh.node_mut(node) = position;
         }
     }
     let volume = |m: &QuadraticMesh| {
@@ -266,7 +265,42 @@ pub fn remesh(
             });
         }
     }
-    Ok(mesh)
+    Ok(Remeshed {
+        mesh,
+        surface: surface_report,
+    })
+}
+
+/// Why the particle surface of `mesh` asks for a remesh at target size `h`, if it
+/// does ([`CurvedSurface::needs_remesh`]: an edge grown too long or too curved).
+pub fn surface_needs_remesh(mesh: &QuadraticMesh, h: f64) -> Option<String> {
+    let faces = interface_faces(&mesh.linear);
+    curved_surface(mesh, &faces).needs_remesh(h)
+}
+
+/// A new mesh, and what was done to the particle surface on the way.
+#[derive(Clone, Debug)]
+pub struct Remeshed {
+    /// The new mesh.
+    pub mesh: QuadraticMesh,
+    /// The surface remesh ([`SurfaceRemeshReport::changed`] is false when the
+    /// surface was kept exactly).
+    pub surface: SurfaceRemeshReport,
+}
+
+/// The particle surface of `mesh` (its interface faces `faces`) as a curved
+/// surface: vertices in the order of [`particle_surface_mesh`], edge nodes copied.
+fn curved_surface(mesh: &QuadraticMesh, faces: &[(u32, u8)]) -> CurvedSurface {
+    let (surface, _) = surface_from_faces(&mesh.linear, faces);
+    let edge_points: Vec<[Point; 3]> = faces
+        .iter()
+        .map(|&f| {
+            let nodes = face_edge_nodes(mesh, f);
+            // face_edge_nodes follows the face's edges (0,1), (1,2), (2,0).
+            nodes.map(|(_, node)| mesh.node(node))
+        })
+        .collect();
+    CurvedSurface::from_six_node(surface.points, surface.triangles, &edge_points)
 }
 
 /// Relative Jacobian to which interior-vertex moves lift a fresh curved cell,
@@ -540,7 +574,7 @@ pub(crate) mod fixtures {
     pub fn remeshed() -> &'static QuadraticMesh {
         static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
         MESH.get_or_init(|| {
-            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01).expect("remesh of the base")
+            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01).expect("remesh of the base").mesh
         })
     }
 
@@ -708,7 +742,7 @@ mod tests {
         let sheared = mapped(before, shear(0.3, f64::INFINITY, f64::INFINITY));
         let m0 = shape_metrics(&particle_surface(before));
         let m1 = shape_metrics(&curved_surface(&sheared));
-        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01).unwrap();
+        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01).unwrap().mesh;
         let m2 = shape_metrics(&particle_surface(&new));
         // The same surface triangles, listed in the new mesh's order.
         assert_eq!(curved_surface(&new).len(), curved_surface(&sheared).len());
@@ -734,7 +768,7 @@ mod tests {
         let mut moved = mapped(base(), |p| [p[0] + shift[0], p[1], p[2] + shift[2]]);
         moved.linear.domain.centre_xz[0] += shift[0];
         moved.linear.domain.centre_xz[1] += shift[2];
-        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01).unwrap();
+        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01).unwrap().mesh;
         assert_eq!(new.linear.domain.centre_xz, moved.linear.domain.centre_xz);
         let (lo, hi) = (new.linear.domain.min(), new.linear.domain.max());
         assert!(new
@@ -778,12 +812,14 @@ mod tests {
         println!("bent: {h:?}");
         assert!(h.min_relative_det_j < 0.0);
         assert!(needs_remesh(&bent, 0.01).is_some());
-        // A fold this deep cannot be repaired without changing the particle volume
-        // by more than MAX_REPAIR_VOLUME_CHANGE: the remesh fails, typed.
-        assert!(matches!(
-            remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01),
-            Err(RemeshError::RepairChangesVolume { .. })
-        ));
+        // The surface remesh splits the bent edge at its node (exactly, so the
+        // surface stays the same quadratic surface) and the new mesh does not fold
+        // (where it still would, the bounded straightening repairs it).
+        let repaired = remesh(&bent, &Gmsh::default(), &base_sizes(), 0.01).unwrap();
+        assert!(repaired.surface.splits > 0, "{:?}", repaired.surface);
+        assert!(mesh_health(&repaired.mesh).min_relative_det_j > 0.0);
+        let v = |m: &QuadraticMesh| shape_metrics(&particle_surface(m)).volume;
+        assert!(relative(v(&repaired.mesh), v(&bent)) <= MAX_REPAIR_VOLUME_CHANGE);
         // The mesher's own errors pass through: a wall too close.
         let mut tight = base().clone();
         tight.linear.domain.height = 2.05;

@@ -44,6 +44,7 @@ use crate::fem::element::{
     p2_values, MapAtPoint, P2_NODES,
 };
 use crate::fem::subdomain::SubdomainSpace;
+use crate::mesh::bins::BinGrid;
 use crate::mesh::{sub, BoxDomain, Point, QuadraticMesh, Subdomain, TET_EDGES};
 use rayon::prelude::*;
 
@@ -165,8 +166,6 @@ const INSIDE_SLACK: f64 = 1e-12;
 const FAR_OUTSIDE: f64 = -0.5;
 /// Newton iterations of the inverse isoparametric map.
 const MAX_NEWTON: usize = 30;
-/// Largest number of bins along one axis.
-const MAX_BINS_PER_AXIS: usize = 512;
 
 /// Per searched cell: padded bounding box and the straight tetrahedron's inverse map.
 #[derive(Clone, Copy, Debug)]
@@ -182,133 +181,6 @@ impl CellData {
     #[inline]
     fn contains(&self, p: Point) -> bool {
         (0..3).all(|a| p[a] >= self.lo[a] && p[a] <= self.hi[a])
-    }
-}
-
-/// A uniform grid of bins over the cells' bounding boxes (CSR lists of cells).
-#[derive(Clone, Debug)]
-struct BinGrid {
-    lo: Point,
-    inv_width: [f64; 3],
-    dims: [usize; 3],
-    start: Vec<u32>,
-    items: Vec<u32>,
-}
-
-impl BinGrid {
-    fn new(boxes: &[(Point, Point)]) -> Self {
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        let finite = |b: &(Point, Point)| b.0.iter().chain(&b.1).all(|x| x.is_finite());
-        let mut num_finite = 0usize;
-        for b in boxes.iter().filter(|b| finite(b)) {
-            num_finite += 1;
-            for a in 0..3 {
-                lo[a] = lo[a].min(b.0[a]);
-                hi[a] = hi[a].max(b.1[a]);
-            }
-        }
-        if num_finite == 0 {
-            return BinGrid {
-                lo: [0.0; 3],
-                inv_width: [0.0; 3],
-                dims: [1, 1, 1],
-                start: vec![0, 0],
-                items: Vec::new(),
-            };
-        }
-        let extent = [0, 1, 2].map(|a| hi[a] - lo[a]);
-        let max_extent = extent.iter().copied().fold(0.0, f64::max);
-        let mut width = (extent
-            .iter()
-            .map(|e| e.max(1e-3 * max_extent))
-            .product::<f64>()
-            / num_finite as f64)
-            .cbrt();
-        if !(width.is_finite() && width > 0.0) {
-            width = max_extent.max(1.0);
-        }
-        let dims = extent.map(|e| ((e / width).ceil() as usize).clamp(1, MAX_BINS_PER_AXIS));
-        let inv_width = [0, 1, 2].map(|a| {
-            if extent[a] > 0.0 {
-                dims[a] as f64 / extent[a]
-            } else {
-                0.0
-            }
-        });
-        let mut grid = BinGrid {
-            lo,
-            inv_width,
-            dims,
-            start: Vec::new(),
-            items: Vec::new(),
-        };
-        let num_bins = dims[0] * dims[1] * dims[2];
-        let mut count = vec![0u32; num_bins + 1];
-        let ranges: Vec<Option<[[usize; 2]; 3]>> = boxes
-            .iter()
-            .map(|b| finite(b).then(|| grid.range(b.0, b.1)))
-            .collect();
-        for r in ranges.iter().flatten() {
-            grid.for_bins(r, |bin| count[bin + 1] += 1);
-        }
-        for b in 0..num_bins {
-            count[b + 1] += count[b];
-        }
-        let mut next = count.clone();
-        let mut items = vec![0u32; count[num_bins] as usize];
-        for (k, r) in ranges.iter().enumerate() {
-            if let Some(r) = r {
-                grid.for_bins(r, |bin| {
-                    items[next[bin] as usize] = k as u32;
-                    next[bin] += 1;
-                });
-            }
-        }
-        grid.start = count;
-        grid.items = items;
-        grid
-    }
-
-    /// Bin coordinate of `x` along `a`, clamped into the grid.
-    #[inline]
-    fn clamped(&self, a: usize, x: f64) -> usize {
-        let t = ((x - self.lo[a]) * self.inv_width[a]).floor();
-        if t >= 0.0 {
-            (t as usize).min(self.dims[a] - 1)
-        } else {
-            0
-        }
-    }
-
-    fn range(&self, lo: Point, hi: Point) -> [[usize; 2]; 3] {
-        [0, 1, 2].map(|a| [self.clamped(a, lo[a]), self.clamped(a, hi[a])])
-    }
-
-    fn for_bins(&self, r: &[[usize; 2]; 3], mut f: impl FnMut(usize)) {
-        for i in r[0][0]..=r[0][1] {
-            for j in r[1][0]..=r[1][1] {
-                for k in r[2][0]..=r[2][1] {
-                    f((i * self.dims[1] + j) * self.dims[2] + k);
-                }
-            }
-        }
-    }
-
-    /// The cells whose boxes may contain `p` (empty outside the grid).
-    #[inline]
-    fn candidates(&self, p: Point) -> &[u32] {
-        let mut idx = [0usize; 3];
-        for a in 0..3 {
-            let t = ((p[a] - self.lo[a]) * self.inv_width[a]).floor();
-            // `!(t >= 0)` also rejects NaN.
-            if !(t >= 0.0 && t <= self.dims[a] as f64) {
-                return &[];
-            }
-            idx[a] = (t as usize).min(self.dims[a] - 1);
-        }
-        let bin = (idx[0] * self.dims[1] + idx[1]) * self.dims[2] + idx[2];
-        &self.items[self.start[bin] as usize..self.start[bin + 1] as usize]
     }
 }
 
@@ -1085,7 +957,7 @@ mod tests {
         let health = mesh_health(&old);
         println!("deformed: {health:?}");
         assert!(health.min_radius_ratio > 0.0 && health.min_relative_det_j > 0.0);
-        let new = remesh(&old, &Gmsh::default(), &base_sizes(), 0.05).unwrap();
+        let new = remesh(&old, &Gmsh::default(), &base_sizes(), 0.05).unwrap().mesh;
         for s in Subdomain::ALL {
             let (os, ns) = (space(&old, s, false), space(&new, s, false));
             let out = transfer_p1(&old, &os, &dof_values(&old, &os, linear), &new, &ns).unwrap();
@@ -1259,7 +1131,7 @@ mod timing {
             grading_distance: 1.5,
             ..sizes
         };
-        let new = remesh(&old, &Gmsh::default(), &other, 0.05).unwrap();
+        let new = remesh(&old, &Gmsh::default(), &other, 0.05).unwrap().mesh;
         println!(
             "remesh: {} cells, {:.2} s",
             new.num_cells(),

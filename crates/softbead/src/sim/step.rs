@@ -116,6 +116,10 @@ pub const STARTUP_SUBSTEPS: u32 = 4;
 /// (when that is below `remesh_quality`).
 pub const REMESH_HYSTERESIS: f64 = 0.6;
 
+/// New particle vertices may lie this many times the surface remesh's largest
+/// node shift outside the old particle and still take the closest old value.
+const SURFACE_SHIFT_SLACK: f64 = 4.0;
+
 /// Fixed data of one mesh, rebuilt after remeshing.
 struct MeshData {
     /// Smallest radius ratio of the straight cells at the last remesh.
@@ -444,10 +448,19 @@ impl Simulation {
     /// straight cells the trigger is the smaller of `remesh_quality` and
     /// [`REMESH_HYSTERESIS`] times the mesh's radius ratio when it was made: a
     /// fresh mesh that starts near the threshold is not rebuilt within a few steps.
+    /// The mesh is also rebuilt when the particle surface has an edge grown too
+    /// long or too curved for the target size
+    /// ([`crate::ale::remesh::surface_needs_remesh`]).
     pub fn remesh_if_needed(&mut self) -> Result<bool, SimulationError> {
         let q = self.params.remesh_quality;
         let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
-        if crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q).is_none() {
+        let cells_need = crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q);
+        let surface_need =
+            crate::ale::remesh::surface_needs_remesh(&self.state.mesh, self.params.mesh.at_particle);
+        if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
+            eprintln!("remesh? cells {cells_need:?} surface {surface_need:?}");
+        }
+        if cells_need.is_none() && surface_need.is_none() {
             return Ok(false);
         }
         self.remesh()?;
@@ -459,12 +472,23 @@ impl Simulation {
     pub fn remesh(&mut self) -> Result<(), SimulationError> {
         use crate::ale::transfer::{TransferOptions, TransferPlan};
         let t = Instant::now();
-        let new_mesh = crate::ale::remesh::remesh(
+        let remeshed = crate::ale::remesh::remesh(
             &self.state.mesh,
             &Gmsh::default(),
             &self.params.mesh,
             self.params.min_quality,
         )?;
+        let new_mesh = remeshed.mesh;
+        // A remeshed surface has its nodes on the old one (to the volume
+        // correction's shift): new particle vertices just outside the old
+        // particle take the closest old value.
+        let domain = &self.state.mesh.linear.domain;
+        let longest = domain.length_x.max(domain.height).max(domain.length_z);
+        let options = TransferOptions {
+            relative_tolerance: TransferOptions::default().relative_tolerance
+                + SURFACE_SHIFT_SLACK * remeshed.surface.max_shift / longest,
+            ..TransferOptions::default()
+        };
         let new_periodic = PeriodicMap::new(&new_mesh.linear)?;
         let new_particle = SubdomainSpace::new(&new_mesh, &new_periodic, Subdomain::Particle);
         let plan = TransferPlan::p1(
@@ -472,7 +496,7 @@ impl Simulation {
             &self.data.particle,
             &new_mesh,
             &new_particle,
-            &TransferOptions::default(),
+            &options,
         )?;
         let b = plan.apply(&self.state.left_cauchy_green)?;
         let g_flat: Vec<[f64; 9]> = self
