@@ -81,6 +81,21 @@ pub enum RemeshError {
     },
 }
 
+impl RemeshError {
+    /// Whether another triangulation (other mesh sizes) may succeed: quality and
+    /// fold failures, and the mesher's; not a missing particle surface or a
+    /// broken mesher contract.
+    pub fn is_retryable(&self) -> bool {
+        matches!(
+            self,
+            RemeshError::Mesher(_)
+                | RemeshError::LowQuality { .. }
+                | RemeshError::InvertedCurvedCell { .. }
+                | RemeshError::RepairChangesVolume { .. }
+        )
+    }
+}
+
 /// The faces between a particle and a matrix cell, as (particle cell, local face);
 /// their vertex order `TET_FACES[local]` makes the normal point out of the particle.
 fn interface_faces(mesh: &TetMesh) -> Vec<(u32, u8)> {
@@ -233,6 +248,9 @@ pub fn remesh(
     // First move interior vertices away from folding curved faces (no change of
     // the particle); straighten surface edges only where that is not enough.
     super::untangle::relocate_interior_vertices(&mut mesh, np, UNTANGLE_TARGET, min_quality);
+    if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
+        debug_folded_cells(&mesh, np);
+    }
     straighten_folded_cells(&mut mesh);
     let health = mesh_health(&mesh);
     let repaired_volume = volume(&mesh);
@@ -242,6 +260,9 @@ pub fn remesh(
             relative_change,
             allowed: MAX_REPAIR_VOLUME_CHANGE,
         });
+    }
+    if relative_change > 0.0 {
+        restore_volume(&mut mesh, kept_volume);
     }
     // Written so that NaN fails.
     let good_ratio = health.min_radius_ratio >= min_quality;
@@ -268,6 +289,7 @@ pub fn remesh(
     Ok(Remeshed {
         mesh,
         surface: surface_report,
+        repair_volume_change: relative_change,
     })
 }
 
@@ -286,6 +308,27 @@ pub struct Remeshed {
     /// The surface remesh ([`SurfaceRemeshReport::changed`] is false when the
     /// surface was kept exactly).
     pub surface: SurfaceRemeshReport,
+    /// Relative change of the particle volume by the straightening of folded
+    /// cells' surface edges, before the volume was restored (0 if none folded).
+    pub repair_volume_change: f64,
+}
+
+/// Shifts the particle surface nodes of `mesh` (whose surface vertices come
+/// first) along their normals until the enclosed volume is `target`.
+fn restore_volume(mesh: &mut QuadraticMesh, target: f64) {
+    let faces = interface_faces(&mesh.linear);
+    let mut curved = curved_surface(mesh, &faces);
+    curved.restore_volume(target);
+    for (v, p) in curved.points.iter().enumerate() {
+        *mesh.node_mut(v as u32) = *p;
+    }
+    for &f in &faces {
+        for ([a, b], node) in face_edge_nodes(mesh, f) {
+            if let Some(p) = curved.edge_node(a, b) {
+                *mesh.node_mut(node) = p;
+            }
+        }
+    }
 }
 
 /// The particle surface of `mesh` (its interface faces `faces`) as a curved
@@ -311,9 +354,10 @@ const UNTANGLE_TARGET: f64 = 0.3;
 /// Relative Jacobian below which a fresh curved cell is straightened.
 const REPAIR_RELATIVE_DET_J: f64 = 0.05;
 
-/// Largest relative change of the particle volume the repair may cause; a remesh
+/// Largest relative change of the particle volume the repair may cause (the
+/// volume is then restored by a normal shift of the whole surface); a remesh
 /// needing more fails (the surface is then too distorted to be kept).
-const MAX_REPAIR_VOLUME_CHANGE: f64 = 2e-4;
+const MAX_REPAIR_VOLUME_CHANGE: f64 = 2e-3;
 
 /// Passes of the repair.
 const REPAIR_PASSES: usize = 6;
@@ -352,6 +396,32 @@ fn straighten_folded_cells(mesh: &mut QuadraticMesh) {
                         p[d] = 0.5 * (p[d] + mid[d]);
                     }
                 }
+            }
+        }
+    }
+}
+
+fn debug_folded_cells(mesh: &QuadraticMesh, np: usize) {
+    let samples = JacobianSamples::new();
+    for c in 0..mesh.num_cells() {
+        let r = samples.relative_det_j(&mesh.cell_geometry(c));
+        let ratio = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
+        if r < REPAIR_RELATIVE_DET_J || ratio < 0.05 {
+            let cell = mesh.linear.cells[c];
+            let on_surface = cell.iter().filter(|&&v| (v as usize) < np).count();
+            eprintln!(
+                "folded cell {c}: rel detJ {r:.3}, {:?}, {on_surface} surface vertices, ratio {:.3}",
+                mesh.linear.cell_subdomain[c],
+                cell_quality(mesh.linear.cell_points(c)).radius_ratio
+            );
+            let nodes = mesh.cell_nodes[c];
+            for (k, [a, b]) in TET_EDGES.iter().enumerate() {
+                let (pa, pb, pe) = (mesh.node(nodes[*a]), mesh.node(nodes[*b]), mesh.node(nodes[4 + k]));
+                let len = crate::mesh::norm(crate::mesh::sub(pb, pa));
+                let mid: Point = std::array::from_fn(|d| 0.5 * (pa[d] + pb[d]));
+                let off = crate::mesh::sub(pe, mid);
+                let along = crate::mesh::dot(off, crate::mesh::sub(pb, pa)) / (len * len);
+                eprintln!("  edge {k} ({},{}): len {len:.3} offset {:.3} along {along:.3}", cell[*a], cell[*b], crate::mesh::norm(off) / len);
             }
         }
     }

@@ -314,13 +314,14 @@ impl CurvedSurface {
     }
 
     /// Whether an edge from `pa` to `pb` with node `node` stays within the split
-    /// thresholds scaled by [`COLLAPSE_MARGIN`] (what collapses, flips and moves
-    /// may create, so that the next split pass does not undo them).
-    fn acceptable_edge(h: f64, pa: Point, pb: Point, node: Point) -> bool {
+    /// thresholds scaled by `margin` (what collapses and moves, with
+    /// [`COLLAPSE_MARGIN`], and flips, with 1, may create, so that the next split
+    /// pass does not undo them).
+    fn acceptable_edge(h: f64, pa: Point, pb: Point, node: Point, margin: f64) -> bool {
         let l = norm(sub(pb, pa));
         let bulge = norm(sub(node, lerp3(pa, pb, 0.5))) / l;
-        l <= COLLAPSE_MARGIN * SPLIT_LENGTH * h
-            && (l <= BULGE_MIN_LENGTH * h || bulge <= COLLAPSE_MARGIN * SPLIT_BULGE)
+        l <= margin * SPLIT_LENGTH * h
+            && (l <= BULGE_MIN_LENGTH * h || bulge <= margin * SPLIT_BULGE)
     }
 
     /// Whether edge `(a, b)` is to be split, with the thresholds scaled by `factor`.
@@ -392,17 +393,15 @@ impl CurvedSurface {
                 break;
             }
         }
+        // End Delaunay: smoothing may have left a pair to flip.
+        report.flips += self.flip_pass(h, &reference, &mut touched);
         if !report.changed() {
             return report;
         }
         self.compact();
         let volume = enclosed_volume(&self.six_node());
         report.volume_change = volume / volume_before - 1.0;
-        for _ in 0..VOLUME_ITERATIONS {
-            if self.shift_to_volume(volume_before) < 1e-14 {
-                break;
-            }
-        }
+        self.restore_volume(volume_before);
         report.max_shift = self
             .points
             .iter()
@@ -564,7 +563,7 @@ impl CurvedSurface {
             }
             let pw = self.points[w as usize];
             let node = reference.closest_point(lerp3(pk, pw, 0.5));
-            if !Self::acceptable_edge(h, pk, pw, node) {
+            if !Self::acceptable_edge(h, pk, pw, node, COLLAPSE_MARGIN) {
                 return None;
             }
             new_edges.push((key(keep, w), node));
@@ -615,8 +614,10 @@ impl CurvedSurface {
             if !within_turn(n1, n2) || !keeps_side {
                 continue;
             }
+            // A flip may make an edge up to the split thresholds (not beyond, or
+            // the next split pass would undo it).
             let node = reference.closest_point(lerp3(pc, pd, 0.5));
-            if !Self::acceptable_edge(h, pc, pd, node) {
+            if !Self::acceptable_edge(h, pc, pd, node, 1.0) {
                 continue;
             }
             self.triangles[t1] = [a, d, c];
@@ -685,8 +686,8 @@ impl CurvedSurface {
             let acceptable = ring.iter().zip(&nodes).all(|(&w, &node)| {
                 let pw = self.points[w as usize];
                 // An edge already beyond the thresholds may stay so.
-                Self::acceptable_edge(h, target, pw, node)
-                    || !Self::acceptable_edge(h, p, pw, self.edge_nodes[&key(v, w)])
+                Self::acceptable_edge(h, target, pw, node, COLLAPSE_MARGIN)
+                    || !Self::acceptable_edge(h, p, pw, self.edge_nodes[&key(v, w)], COLLAPSE_MARGIN)
             });
             if !acceptable {
                 continue;
@@ -727,6 +728,16 @@ impl CurvedSurface {
             .map(|(&[a, b], &p)| (key(new_index[a as usize], new_index[b as usize]), p))
             .collect();
         self.points = points;
+    }
+
+    /// Shifts every node along its normal until the enclosed volume is `target`
+    /// (to round-off; each shift gains about three digits).
+    pub fn restore_volume(&mut self, target: f64) {
+        for _ in 0..VOLUME_ITERATIONS {
+            if self.shift_to_volume(target) < 1e-14 {
+                break;
+            }
+        }
     }
 
     /// Moves every node along its normal by `(V_target − V)/A` (`A` the area);

@@ -54,6 +54,11 @@ pub const PARTICLE_VOLUME: i64 = 2;
 pub const SIZE_FACTOR: f64 = 0.8;
 
 const GEO_FILE: &str = "domain.geo";
+/// Inside the particle the size grows from this fraction of `at_particle` at the
+/// surface to `at_particle` one `at_particle` deep: a strongly deformed particle's
+/// thin tips then have vertices inside, not only cells spanning four surface
+/// vertices (which fold against the curved surface).
+const INNER_LAYER_SIZE: f64 = 0.6;
 const SURFACE_FILE: &str = "particle.msh";
 const OUTPUT_FILE: &str = "out.msh";
 
@@ -363,8 +368,12 @@ fn geo_script(domain: &BoxDomain, sizes: &MeshSizes, num_images: usize) -> Strin
     let _ = writeln!(s, "Field[2].SizeMax = {far:e};");
     let _ = writeln!(s, "Field[2].DistMin = 0;");
     let _ = writeln!(s, "Field[2].DistMax = {grading:e};");
-    let _ = writeln!(s, "Field[3] = MathEval;");
-    let _ = writeln!(s, "Field[3].F = \"{at:e}\";");
+    let _ = writeln!(s, "Field[3] = Threshold;");
+    let _ = writeln!(s, "Field[3].InField = 1;");
+    let _ = writeln!(s, "Field[3].SizeMin = {:e};", INNER_LAYER_SIZE * at);
+    let _ = writeln!(s, "Field[3].SizeMax = {at:e};");
+    let _ = writeln!(s, "Field[3].DistMin = 0;");
+    let _ = writeln!(s, "Field[3].DistMax = {at:e};");
     let _ = writeln!(s, "Field[4] = Restrict;");
     let _ = writeln!(s, "Field[4].InField = 3;");
     let _ = writeln!(s, "Field[4].VolumesList = {{2}};");

@@ -116,9 +116,13 @@ pub const STARTUP_SUBSTEPS: u32 = 4;
 /// (when that is below `remesh_quality`).
 pub const REMESH_HYSTERESIS: f64 = 0.6;
 
-/// New particle vertices may lie this many times the surface remesh's largest
-/// node shift outside the old particle and still take the closest old value.
-const SURFACE_SHIFT_SLACK: f64 = 4.0;
+/// Factors on the particle mesh size of the successive attempts of a remesh.
+pub const REMESH_SIZE_FACTORS: [f64; 3] = [1.0, 0.9, 1.1];
+
+/// At a remesh, new particle vertices may lie this fraction of the particle mesh
+/// size outside the old particle and still take the closest old value (the
+/// surface remesh and the fold repair move the surface by much less).
+const SURFACE_SLACK: f64 = 0.25;
 
 /// Fixed data of one mesh, rebuilt after remeshing.
 struct MeshData {
@@ -472,21 +476,34 @@ impl Simulation {
     pub fn remesh(&mut self) -> Result<(), SimulationError> {
         use crate::ale::transfer::{TransferOptions, TransferPlan};
         let t = Instant::now();
-        let remeshed = crate::ale::remesh::remesh(
-            &self.state.mesh,
-            &Gmsh::default(),
-            &self.params.mesh,
-            self.params.min_quality,
-        )?;
+        // A remesh that fails (a sliver, a fold the repair cannot undo) is tried
+        // again with slightly different particle sizes: another triangulation.
+        let mut attempt = 0;
+        let remeshed = loop {
+            let mut sizes = self.params.mesh;
+            sizes.at_particle *= REMESH_SIZE_FACTORS[attempt];
+            match crate::ale::remesh::remesh(
+                &self.state.mesh,
+                &Gmsh::default(),
+                &sizes,
+                self.params.min_quality,
+            ) {
+                Ok(r) => break r,
+                Err(e) if attempt + 1 < REMESH_SIZE_FACTORS.len() && e.is_retryable() => {
+                    attempt += 1;
+                }
+                Err(e) => return Err(e.into()),
+            }
+        };
         let new_mesh = remeshed.mesh;
-        // A remeshed surface has its nodes on the old one (to the volume
-        // correction's shift): new particle vertices just outside the old
+        // A remeshed (or repaired) surface is the old one to within a small
+        // fraction of the mesh size: new particle vertices just outside the old
         // particle take the closest old value.
         let domain = &self.state.mesh.linear.domain;
         let longest = domain.length_x.max(domain.height).max(domain.length_z);
         let options = TransferOptions {
             relative_tolerance: TransferOptions::default().relative_tolerance
-                + SURFACE_SHIFT_SLACK * remeshed.surface.max_shift / longest,
+                + SURFACE_SLACK * self.params.mesh.at_particle / longest,
             ..TransferOptions::default()
         };
         let new_periodic = PeriodicMap::new(&new_mesh.linear)?;
