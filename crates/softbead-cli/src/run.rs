@@ -56,6 +56,7 @@ use serde_json::json;
 use softbead::analysis::steady::{Sample, SteadyTest, SteadyValues};
 use softbead::fem::stokes_solver::StokesSolverKind;
 use softbead::mesh::mesher::MeshSizes;
+use softbead::physics::giesekus::Giesekus;
 use softbead::sim::{
     Liquid, Parameters, Recovery, SafetyPolicy, Simulation, StepFailure, StepReport,
 };
@@ -116,14 +117,14 @@ pub const RESUMABLE_KEYS: [&str; 7] = [
 /// The library's parameters for a resolved config (time step still the
 /// config's; see [`steps_and_dt`]).
 pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
-    let liquid = match config.matrix.model {
+    // The config's model rules (config::registry) have already checked that
+    // the parameters fit the model (mobility 0 for oldroyd-b and ucm, > 0 for
+    // giesekus; no solvent for ucm); one law covers all three.
+    let m = &config.matrix;
+    let liquid = match m.model {
         MatrixModel::Newtonian => Liquid::Newtonian,
-        other => {
-            return Err(CliError::Input(format!(
-                "`matrix.model` = \"{}\": not implemented yet: the Giesekus/Oldroyd-B/UCM matrix \
-                 is a later issue (use \"newtonian\")",
-                other.as_str()
-            )))
+        MatrixModel::Giesekus | MatrixModel::OldroydB | MatrixModel::Ucm => {
+            Liquid::Viscoelastic(Giesekus::new(m.weissenberg, m.mobility, m.solvent_fraction))
         }
     };
     let stokes_solver = match config.solver.stokes {
@@ -704,6 +705,7 @@ impl Driver {
             stokes_iterations: report.stokes.iterations as u64,
             stokes_residual: report.stokes.relative_residual,
             remeshes: self.sim.state.num_remeshes,
+            min_eig_c: report.min_eig_c,
         }
     }
 
@@ -920,18 +922,23 @@ mod tests {
     }
 
     #[test]
-    fn non_newtonian_matrix_is_refused_with_exit_code_two() {
-        let config = config::resolve(
-            "[matrix]\nmodel = \"giesekus\"\nmobility = 0.2\n",
-            "t.toml",
-            &[],
-        )
-        .unwrap();
-        match parameters(&config) {
-            Err(CliError::Input(m)) => assert!(m.contains("not implemented yet"), "{m}"),
-            _ => panic!("accepted a Giesekus matrix"),
-        }
+    fn viscoelastic_models_map_onto_the_giesekus_law() {
+        let law = |text: &str| match parameters(&config::resolve(text, "t.toml", &[]).unwrap())
+            .unwrap()
+            .liquid
+        {
+            Liquid::Viscoelastic(l) => l,
+            Liquid::Newtonian => panic!("{text}: Newtonian"),
+        };
+        let g = law("[matrix]\nmodel = \"giesekus\"\nmobility = 0.2\nweissenberg = 2.0\n");
+        assert_eq!((g.relaxation_time, g.mobility, g.solvent_viscosity), (2.0, 0.2, 0.5));
+        assert!((g.modulus() - 0.25).abs() < 1e-15);
+        let o = law("[matrix]\nmodel = \"oldroyd-b\"\nsolvent_fraction = 0.3\n");
+        assert_eq!((o.mobility, o.solvent_viscosity), (0.0, 0.3));
+        let u = law("[matrix]\nmodel = \"ucm\"\nsolvent_fraction = 0.0\n");
+        assert_eq!((u.mobility, u.solvent_viscosity, u.modulus()), (0.0, 0.0, 1.0));
         let p = parameters(&config::resolve("", BUILT_IN_SOURCE, &[]).unwrap()).unwrap();
+        assert_eq!(p.liquid, Liquid::Newtonian);
         assert_eq!(p.refactor_every, 25);
         assert_eq!(p.mesh.at_particle, 0.2);
         assert_eq!(p.stokes_solver, StokesSolverKind::Auto);

@@ -39,8 +39,9 @@ pub const PLOT_FILES: [&str; 3] = ["D.png", "theta.png", "yc.png"];
 /// The columns of `series.csv`, in order. Lengths in R, angles in degrees,
 /// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
 /// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
-/// `remeshes` is the running count.
-pub const SERIES_COLUMNS: [&str; 16] = [
+/// `remeshes` is the running count; `min_eig_c` the smallest eigenvalue of
+/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid).
+pub const SERIES_COLUMNS: [&str; 17] = [
     "step",
     "strain",
     "D",
@@ -57,6 +58,7 @@ pub const SERIES_COLUMNS: [&str; 16] = [
     "stokes_iterations",
     "stokes_residual",
     "remeshes",
+    "min_eig_c",
 ];
 
 /// Files a run writes at the top of its directory (the VTU files go below
@@ -202,11 +204,13 @@ pub struct SeriesRow {
     pub stokes_iterations: u64,
     pub stokes_residual: f64,
     pub remeshes: u64,
+    /// Smallest eigenvalue of the liquid's conformation C (1 for a Newtonian liquid).
+    pub min_eig_c: f64,
 }
 
 impl SeriesRow {
     /// The values in [`SERIES_COLUMNS`] order.
-    fn values(&self) -> [f64; 16] {
+    fn values(&self) -> [f64; 17] {
         [
             self.step as f64,
             self.strain,
@@ -224,6 +228,7 @@ impl SeriesRow {
             self.stokes_iterations as f64,
             self.stokes_residual,
             self.remeshes as f64,
+            self.min_eig_c,
         ]
     }
 
@@ -243,6 +248,7 @@ impl SeriesRow {
             stokes_iterations: v[13] as u64,
             stokes_residual: v[14],
             remeshes: v[15] as u64,
+            min_eig_c: v[16],
         }
     }
 }
@@ -642,6 +648,7 @@ mod tests {
             stokes_iterations: 3,
             stokes_residual: 1.5e-11,
             remeshes: 0,
+            min_eig_c: 0.5,
         }
     }
 

@@ -27,6 +27,11 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesRow>, String> {
     let table = read_csv(whole).map_err(|e| e.to_string())?;
     let mut index = [0usize; SERIES_COLUMNS.len()];
     for (slot, name) in index.iter_mut().zip(SERIES_COLUMNS) {
+        if name == "min_eig_c" && table.column_index(name).is_none() {
+            // Written before the viscoelastic liquid existed: C = I.
+            *slot = usize::MAX;
+            continue;
+        }
         *slot = table.column_index(name).ok_or_else(|| {
             format!(
                 "no column `{name}` (the columns of series.csv are {})",
@@ -40,7 +45,7 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesRow>, String> {
         .map(|r| {
             let v = |name: &str| {
                 let i = SERIES_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
-                r[index[i]]
+                r.get(index[i]).copied().unwrap_or(1.0)
             };
             SeriesRow {
                 step: v("step") as u64,
@@ -57,6 +62,7 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesRow>, String> {
                 stokes_iterations: v("stokes_iterations") as u64,
                 stokes_residual: v("stokes_residual"),
                 remeshes: v("remeshes") as u64,
+                min_eig_c: v("min_eig_c"),
             }
         })
         .collect())

@@ -8,7 +8,7 @@ use run_support::*;
 use std::path::Path;
 
 const COLUMNS: &str = "step,strain,D,theta_deg,L,B,W,x_c,y_c,z_c,volume,y_c_over_H,\
-                       min_eig_b,stokes_iterations,stokes_residual,remeshes";
+                       min_eig_b,stokes_iterations,stokes_residual,remeshes,min_eig_c";
 
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000)

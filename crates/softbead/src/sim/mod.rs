@@ -19,6 +19,15 @@
 //! 4. **Transport** of `B` along `uⁿ⁺¹ − u_m` (SUPG, implicit), then the local
 //!    **stretch** `B ← F B Fᵀ`, `F = cay(Δt Gⁿ⁺¹ᵀ)` ([`crate::physics::particle`]).
 //! 5. **Move** the mesh and translate the box; remesh when the quality drops.
+//!
+//! A viscoelastic liquid ([`Liquid::Viscoelastic`], [`crate::physics::giesekus`])
+//! is treated like the particle, on the matrix subdomain: in step 1 its cells
+//! carry the viscosity `μ_m + η_e,m`, `η_e,m = G_m Δt`, and the explicit stress
+//! `τ_mⁿ − η_e,m (Gⁿ + Gⁿᵀ)` (so a liquid without solvent, UCM, still has an
+//! elliptic momentum equation, and Δt is not bounded by the polymer's
+//! stiffness); step 2 projects `G` on the matrix too; step 4 transports the
+//! log-conformation `Ψ` along `u − u_m` with the same SUPG operator and then
+//! integrates the local Fattal–Kupferman equation with `Gⁿ⁺¹` held constant.
 
 pub mod faults;
 pub mod safety;
@@ -30,6 +39,7 @@ pub use step::{Simulation, SimulationError, StageTimes, StepReport};
 use crate::fem::stokes_solver::StokesSolverKind;
 use crate::mesh::mesher::MeshSizes;
 use crate::mesh::{Point, QuadraticMesh};
+use crate::physics::giesekus::Giesekus;
 use crate::physics::tensor::{Mat3, Sym3};
 
 /// The suspending liquid.
@@ -37,6 +47,19 @@ use crate::physics::tensor::{Mat3, Sym3};
 pub enum Liquid {
     /// Newtonian with unit viscosity.
     Newtonian,
+    /// Giesekus (Oldroyd-B for mobility 0, UCM also without solvent), zero-shear
+    /// viscosity 1; its conformation lives on the matrix subdomain.
+    Viscoelastic(Giesekus),
+}
+
+impl Liquid {
+    /// The viscoelastic law, if any.
+    pub fn viscoelastic(&self) -> Option<&Giesekus> {
+        match self {
+            Liquid::Newtonian => None,
+            Liquid::Viscoelastic(law) => Some(law),
+        }
+    }
 }
 
 /// Everything that defines a run (physics and numerics).
@@ -124,6 +147,14 @@ pub struct State {
     pub left_cauchy_green: Vec<Sym3>,
     /// Lagged velocity-gradient projection `G` at each particle P1 dof.
     pub velocity_gradient: Vec<Mat3>,
+    /// Log-conformation `Ψ = ln C` of a viscoelastic liquid at each matrix P1
+    /// dof (empty for a Newtonian liquid).
+    #[serde(default)]
+    pub matrix_log_conformation: Vec<Sym3>,
+    /// Lagged velocity-gradient projection `G` at each matrix P1 dof (empty for
+    /// a Newtonian liquid).
+    #[serde(default)]
+    pub matrix_velocity_gradient: Vec<Mat3>,
     /// Steps taken.
     pub step: u64,
     /// Strain `γ̇t`.

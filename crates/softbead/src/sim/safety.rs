@@ -7,8 +7,9 @@
 //!
 //! | check | on failure |
 //! | --- | --- |
-//! | every value of B, G, the mesh and the flow is finite | retry with a smaller Δt |
+//! | every value of B, G, the liquid's ln C, the mesh and the flow is finite | retry with a smaller Δt |
 //! | B positive definite at every particle dof | retry with a smaller Δt |
+//! | the liquid's C = e^Ψ positive definite (by construction; checked inside the step, its smallest eigenvalue reported in [`StepReport::min_eig_c`]) | retry with a smaller Δt |
 //! | no straight cell inverted or below `min_quality`, no curved cell folded | remesh; if that fails, retry |
 //! | `|V/V(0) − 1| <= max_volume_drift` | stop (the drift has accumulated over many steps; a smaller step now would not undo it) |
 //! | the step itself failed: a linear solve, or a non-finite / indefinite field inside it | retry with a smaller Δt |
@@ -403,6 +404,14 @@ impl Simulation {
             .all(|v| v.is_finite())
         {
             return non_finite("B (left Cauchy-Green tensor)");
+        }
+        if !state
+            .matrix_log_conformation
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite())
+        {
+            return non_finite("the liquid's log-conformation (ln C)");
         }
         if !state
             .velocity_gradient

@@ -1,7 +1,7 @@
 //! The simulation object: the state plus everything derived from its mesh
 //! (dofmaps, patterns, symbolic factorisations), and the time step.
 
-use super::{Parameters, State};
+use super::{Liquid, Parameters, State};
 use crate::ale::motion::{advance_mesh, MeshMotion};
 use crate::analysis::shape::{shape_metrics, ShapeMetrics};
 use crate::fem::element::{p2_gradient, p2_value, P2_NODES};
@@ -20,8 +20,10 @@ use crate::mesh::mesher::{MeshError, Mesher};
 use crate::mesh::periodic::{PeriodicError, PeriodicMap};
 use crate::mesh::surface::SurfaceMesh;
 use crate::mesh::{BoxDomain, Point, QuadraticMesh, Subdomain};
+use crate::physics::giesekus::log_conformation_step;
 use crate::physics::particle::{upper_convected_stretch, NeoHookean};
 use crate::physics::tensor::{sym_min_eigenvalue, Mat3, Sym3, SYM_IDENTITY};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Why a simulation could not start or continue.
@@ -102,6 +104,9 @@ pub struct StepReport {
     pub stokes: StokesSolveStats,
     /// Smallest eigenvalue of `B` over the particle.
     pub min_eig_b: f64,
+    /// Smallest eigenvalue of the liquid's conformation `C = e^Ψ` over the
+    /// matrix (1 for a Newtonian liquid, whose `C` is `I`).
+    pub min_eig_c: f64,
     /// Whether the mesh was rebuilt after this step.
     pub remeshed: bool,
 }
@@ -128,10 +133,71 @@ struct MeshData {
     particle: SubdomainSpace,
     matrix: CsrMatrix,
     solver: StokesSolver,
-    projector: Projector,
-    transport: Transport,
+    /// Projection and transport on the particle (`None` for a mesh without one).
+    particle_operators: Option<FieldOperators>,
+    /// The matrix subdomain's space and operators, for a viscoelastic liquid.
+    liquid: Option<(SubdomainSpace, FieldOperators)>,
     motion: MeshMotion,
     viscosity: Vec<f64>,
+}
+
+/// The operators that advance a P1 field of one subdomain: the gradient
+/// projection `G = Π(∇u)` and the SUPG transport.
+struct FieldOperators {
+    projector: Projector,
+    transport: Transport,
+}
+
+impl FieldOperators {
+    /// The operators of `space`, or `None` when it has no dofs.
+    fn new(space: &SubdomainSpace) -> Result<Option<Self>, DirectError> {
+        if space.num_dofs() == 0 {
+            return Ok(None);
+        }
+        Ok(Some(FieldOperators {
+            projector: Projector::new(space)?,
+            transport: Transport::new(space)?,
+        }))
+    }
+
+    /// `G = Π_P1(∇u)` on `space` for the P2 velocity `u`.
+    fn project_gradient(
+        &mut self,
+        space: &SubdomainSpace,
+        mesh: &QuadraticMesh,
+        stokes: &StokesSpace,
+        u: &[[f64; 3]],
+    ) -> Result<Vec<Mat3>, DirectError> {
+        let vdofs = &stokes.velocity;
+        self.projector.update_geometry(space, mesh)?;
+        let grad: Vec<[f64; 9]> = self.projector.project(space, mesh, |q| {
+            let gu = p2_gradient(u, vdofs.cell(q.cell), q.p2_grad);
+            std::array::from_fn(|k| gu[k / 3][k % 3])
+        })?;
+        Ok(grad.iter().map(unflatten).collect())
+    }
+}
+
+/// A 3×3 matrix from its nine entries, row-major.
+fn unflatten(v: &[f64; 9]) -> Mat3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| v[3 * i + j]))
+}
+
+/// The nine entries of a 3×3 matrix, row-major.
+fn flatten(m: &Mat3) -> [f64; 9] {
+    std::array::from_fn(|k| m[k / 3][k % 3])
+}
+
+/// `G + Gᵀ` as a symmetric tensor.
+fn twice_symmetric_part(g: &Mat3) -> Sym3 {
+    [
+        2.0 * g[0][0],
+        2.0 * g[1][1],
+        2.0 * g[2][2],
+        g[0][1] + g[1][0],
+        g[0][2] + g[2][0],
+        g[1][2] + g[2][1],
+    ]
 }
 
 /// A running simulation.
@@ -179,6 +245,8 @@ impl Simulation {
             mesh,
             left_cauchy_green: Vec::new(),
             velocity_gradient: Vec::new(),
+            matrix_log_conformation: Vec::new(),
+            matrix_velocity_gradient: Vec::new(),
             step: 0,
             strain: 0.0,
             num_remeshes: 0,
@@ -189,12 +257,33 @@ impl Simulation {
         let n = sim.data.particle.num_dofs();
         sim.state.left_cauchy_green = vec![SYM_IDENTITY; n];
         sim.state.velocity_gradient = vec![[[0.0; 3]; 3]; n];
+        if let Some((space, _)) = &sim.data.liquid {
+            // C = I: Ψ = 0.
+            let n = space.num_dofs();
+            sim.state.matrix_log_conformation = vec![[0.0; 6]; n];
+            sim.state.matrix_velocity_gradient = vec![[[0.0; 3]; 3]; n];
+        }
         Ok(sim)
     }
 
     /// Rebuilds the derived data of a saved state.
     pub fn from_state(params: Parameters, state: State) -> Result<Self, SimulationError> {
         let data = MeshData::new(&params, &state.mesh, &state.reference_vertices)?;
+        let matrix_dofs = data.liquid.as_ref().map_or(0, |(s, _)| s.num_dofs());
+        if state.step > 0
+            && (state.matrix_log_conformation.len() != matrix_dofs
+                || state.matrix_velocity_gradient.len() != matrix_dofs)
+        {
+            return Err(SimulationError::Breakdown {
+                what: format!(
+                    "the state holds {} liquid conformation values for {matrix_dofs} matrix \
+                     dofs (a checkpoint of a different liquid model?)",
+                    state.matrix_log_conformation.len()
+                ),
+                step: state.step,
+                strain: state.strain,
+            });
+        }
         Ok(Simulation {
             params,
             state,
@@ -235,6 +324,25 @@ impl Simulation {
             .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
             .collect();
         shape_metrics(&triangles)
+    }
+
+    /// The matrix P1 space of the current mesh (a viscoelastic liquid only).
+    pub fn matrix_space(&self) -> Option<&SubdomainSpace> {
+        self.data.liquid.as_ref().map(|(s, _)| s)
+    }
+
+    /// The liquid's polymer stress `G_m (C − I)` at each matrix dof (empty for a
+    /// Newtonian liquid).
+    pub fn matrix_stress(&self) -> Vec<Sym3> {
+        match self.params.liquid.viscoelastic() {
+            Some(law) => self
+                .state
+                .matrix_log_conformation
+                .par_iter()
+                .map(|psi| law.stress_from_log(psi))
+                .collect(),
+            None => Vec::new(),
+        }
     }
 
     /// The particle's extra stress `G_p (B − I)` at each particle dof.
@@ -281,10 +389,13 @@ impl Simulation {
             modulus: p.modulus(),
         };
         let eta_e = p.modulus() * dt + p.devss_viscosity;
+        let liquid_law = p.liquid.viscoelastic().copied();
+        // The liquid's implicit elastic response, a viscosity G_m Δt.
+        let eta_em = liquid_law.map_or(0.0, |l| l.modulus() * dt);
         let mesh = &self.state.mesh;
         let data = &mut self.data;
 
-        // 1. Stokes with the predicted particle stress.
+        // 1. Stokes with the predicted particle (and polymer) stress.
         let t = Instant::now();
         let wall = p.wall_speed();
         let height = p.height();
@@ -293,32 +404,46 @@ impl Simulation {
         let g = &self.state.velocity_gradient;
         let particle = &data.particle;
         let cell_local = &particle.local_cell;
+        let psi = &self.state.matrix_log_conformation;
+        let g_matrix = &self.state.matrix_velocity_gradient;
+        let polymer_stress: Vec<Sym3> = match &liquid_law {
+            Some(l) => psi.par_iter().map(|x| l.stress_from_log(x)).collect(),
+            None => Vec::new(),
+        };
+        let liquid_space = data.liquid.as_ref().map(|(s, _)| s);
         let explicit = |c: usize| -> Option<[Sym3; 4]> {
             let k = cell_local[c];
+            if k != u32::MAX {
+                let d = particle.dofmap.cell(k as usize);
+                return Some(std::array::from_fn(|i| {
+                    let dof = d[i] as usize;
+                    let tau = law.stress(&b[dof]);
+                    let sym2 = twice_symmetric_part(&g[dof]);
+                    std::array::from_fn(|m| tau[m] - eta_e * sym2[m])
+                }));
+            }
+            let space = liquid_space?;
+            let k = space.local_cell[c];
             if k == u32::MAX {
                 return None;
             }
-            let d = particle.dofmap.cell(k as usize);
+            let d = space.dofmap.cell(k as usize);
             Some(std::array::from_fn(|i| {
                 let dof = d[i] as usize;
-                let tau = law.stress(&b[dof]);
-                let gm = &g[dof];
-                let sym2 = [
-                    2.0 * gm[0][0],
-                    2.0 * gm[1][1],
-                    2.0 * gm[2][2],
-                    gm[0][1] + gm[1][0],
-                    gm[0][2] + gm[2][0],
-                    gm[1][2] + gm[2][1],
-                ];
-                std::array::from_fn(|m| tau[m] - eta_e * sym2[m])
+                let tau = &polymer_stress[dof];
+                let sym2 = twice_symmetric_part(&g_matrix[dof]);
+                std::array::from_fn(|m| tau[m] - eta_em * sym2[m])
             }))
+        };
+        let matrix_viscosity = match &liquid_law {
+            Some(l) => l.solvent_viscosity + eta_em,
+            None => 1.0,
         };
         for (c, s) in mesh.linear.cell_subdomain.iter().enumerate() {
             data.viscosity[c] = if *s == Subdomain::Particle {
                 eta_e
             } else {
-                1.0
+                matrix_viscosity
             };
         }
         let problem = StokesProblem {
@@ -361,19 +486,18 @@ impl Simulation {
             return Err(self.breakdown("non-finite velocity or pressure"));
         }
 
-        // 2. G = Π(∇u) in the particle.
+        // 2. G = Π(∇u) in the particle and, for a viscoelastic liquid, in the matrix.
         let t = Instant::now();
         let vdofs = &data.stokes.velocity;
         let u = &fields.velocity;
-        data.projector.update_geometry(particle, mesh)?;
-        let grad: Vec<[f64; 9]> = data.projector.project(particle, mesh, |q| {
-            let gu = p2_gradient(u, vdofs.cell(q.cell), q.p2_grad);
-            std::array::from_fn(|k| gu[k / 3][k % 3])
-        })?;
-        let new_g: Vec<Mat3> = grad
-            .iter()
-            .map(|v| std::array::from_fn(|i| std::array::from_fn(|j| v[3 * i + j])))
-            .collect();
+        let new_g: Vec<Mat3> = match &mut data.particle_operators {
+            Some(ops) => ops.project_gradient(particle, mesh, &data.stokes, u)?,
+            None => Vec::new(),
+        };
+        let new_g_matrix: Vec<Mat3> = match &mut data.liquid {
+            Some((space, ops)) => ops.project_gradient(space, mesh, &data.stokes, u)?,
+            None => Vec::new(),
+        };
         self.times.projection += t.elapsed().as_secs_f64();
 
         // 3. Mesh velocity.
@@ -386,7 +510,8 @@ impl Simulation {
                 .velocity(mesh, |n| u[node_dof[n as usize] as usize], mean_u, dt)?;
         self.times.mesh_motion += t.elapsed().as_secs_f64();
 
-        // 4. Transport along u − u_m, then stretch.
+        // 4. Transport along u − u_m, then the local stretch (particle) or the
+        //    local log-conformation equation (liquid).
         let t = Instant::now();
         let um = &mesh_velocity.nodes;
         let relative = |c: usize, phi: &[f64; P2_NODES]| -> [f64; 3] {
@@ -399,12 +524,28 @@ impl Simulation {
             }
             w
         };
-        let transported = data.transport.step(particle, mesh, dt, b, relative)?;
-        let new_b: Vec<Sym3> = transported
-            .iter()
-            .zip(&new_g)
-            .map(|(bb, gg)| upper_convected_stretch(bb, gg, dt))
-            .collect();
+        let new_b: Vec<Sym3> = match &mut data.particle_operators {
+            Some(ops) => {
+                let transported = ops.transport.step(particle, mesh, dt, b, relative)?;
+                transported
+                    .iter()
+                    .zip(&new_g)
+                    .map(|(bb, gg)| upper_convected_stretch(bb, gg, dt))
+                    .collect()
+            }
+            None => Vec::new(),
+        };
+        let new_psi: Vec<Sym3> = match (&mut data.liquid, &liquid_law) {
+            (Some((space, ops)), Some(l)) => {
+                let transported = ops.transport.step(space, mesh, dt, psi, relative)?;
+                transported
+                    .par_iter()
+                    .zip(&new_g_matrix)
+                    .map(|(x, gg)| log_conformation_step(l, x, gg, dt).0)
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
         self.times.transport += t.elapsed().as_secs_f64();
 
         // 5. Move.
@@ -413,6 +554,8 @@ impl Simulation {
         self.times.mesh_motion += t.elapsed().as_secs_f64();
         self.state.left_cauchy_green = new_b;
         self.state.velocity_gradient = new_g;
+        self.state.matrix_log_conformation = new_psi;
+        self.state.matrix_velocity_gradient = new_g_matrix;
         self.state.strain += dt;
         self.fields = Some(fields);
 
@@ -428,6 +571,12 @@ impl Simulation {
                 "B lost positive definiteness (smallest eigenvalue {min_eig_b:.3e})"
             )));
         }
+        let min_eig_c = self.min_conformation_eigenvalue();
+        if !min_eig_c.is_finite() || min_eig_c <= 0.0 {
+            return Err(self.breakdown(&format!(
+                "the liquid's conformation broke down (smallest eigenvalue of C {min_eig_c:.3e})"
+            )));
+        }
         let shape = self.shape();
         self.times.diagnostics += t.elapsed().as_secs_f64();
         let remeshed = self.remesh_if_needed()?;
@@ -435,8 +584,32 @@ impl Simulation {
             shape,
             stokes,
             min_eig_b,
+            min_eig_c,
             remeshed,
         })
+    }
+
+    /// Smallest eigenvalue of the liquid's conformation `C = e^Ψ` over the
+    /// matrix dofs: `exp` of the smallest eigenvalue of `Ψ` (positive by
+    /// construction; NaN or 0 only if `Ψ` is not finite). 1 for a Newtonian
+    /// liquid.
+    pub fn min_conformation_eigenvalue(&self) -> f64 {
+        if self.params.liquid.viscoelastic().is_none() {
+            return 1.0;
+        }
+        let min_psi = self
+            .state
+            .matrix_log_conformation
+            .iter()
+            .map(|psi| {
+                if psi.iter().all(|v| v.is_finite()) {
+                    sym_min_eigenvalue(psi)
+                } else {
+                    f64::NAN
+                }
+            })
+            .fold(f64::INFINITY, |a, v| if v.is_nan() || a.is_nan() { f64::NAN } else { a.min(v) });
+        min_psi.exp()
     }
 
     /// Rebuilds the mesh around the current particle surface when the quality
@@ -475,18 +648,32 @@ impl Simulation {
             &TransferOptions::default(),
         )?;
         let b = plan.apply(&self.state.left_cauchy_green)?;
-        let g_flat: Vec<[f64; 9]> = self
-            .state
-            .velocity_gradient
-            .iter()
-            .map(|m| std::array::from_fn(|k| m[k / 3][k % 3]))
-            .collect();
+        let g_flat: Vec<[f64; 9]> = self.state.velocity_gradient.iter().map(flatten).collect();
         let g = plan.apply(&g_flat)?;
-        self.state.velocity_gradient = g
-            .iter()
-            .map(|v| std::array::from_fn(|i| std::array::from_fn(|j| v[3 * i + j])))
-            .collect();
+        self.state.velocity_gradient = g.iter().map(unflatten).collect();
         self.state.left_cauchy_green = b;
+        if let Some((old_space, _)) = &self.data.liquid {
+            // The liquid's log-conformation and gradient, by the same
+            // interpolation on the matrix subdomain (interpolating Ψ keeps
+            // C = e^Ψ positive definite).
+            let new_space = SubdomainSpace::new(&new_mesh, &new_periodic, Subdomain::Matrix);
+            let plan = TransferPlan::p1(
+                &self.state.mesh,
+                old_space,
+                &new_mesh,
+                &new_space,
+                &TransferOptions::default(),
+            )?;
+            self.state.matrix_log_conformation = plan.apply(&self.state.matrix_log_conformation)?;
+            let g_flat: Vec<[f64; 9]> = self
+                .state
+                .matrix_velocity_gradient
+                .iter()
+                .map(flatten)
+                .collect();
+            self.state.matrix_velocity_gradient =
+                plan.apply(&g_flat)?.iter().map(unflatten).collect();
+        }
         self.state.reference_vertices = new_mesh.linear.vertices.clone();
         self.state.mesh = new_mesh;
         self.state.num_remeshes += 1;
@@ -583,8 +770,14 @@ impl MeshData {
         let particle = SubdomainSpace::new(mesh, &periodic, Subdomain::Particle);
         let matrix = CsrMatrix::zeros(stokes.pattern.clone());
         let solver = StokesSolver::new(&stokes, params.stokes_solver, params.rtol);
-        let projector = Projector::new(&particle)?;
-        let transport = Transport::new(&particle)?;
+        let particle_operators = FieldOperators::new(&particle)?;
+        let liquid = match params.liquid {
+            Liquid::Newtonian => None,
+            Liquid::Viscoelastic(_) => {
+                let space = SubdomainSpace::new(mesh, &periodic, Subdomain::Matrix);
+                FieldOperators::new(&space)?.map(|ops| (space, ops))
+            }
+        };
         let motion = MeshMotion::new(mesh, &periodic, reference)?;
         let viscosity = vec![1.0; mesh.num_cells()];
         let interface = mesh.interface_faces();
@@ -598,8 +791,8 @@ impl MeshData {
             particle,
             matrix,
             solver,
-            projector,
-            transport,
+            particle_operators,
+            liquid,
             motion,
             viscosity,
         })
@@ -631,5 +824,10 @@ fn mean_particle_velocity(
             }
         }
     }
-    sum.map(|s| s / particle_volume)
+    if particle_volume > 0.0 {
+        sum.map(|s| s / particle_volume)
+    } else {
+        // No particle (a box of liquid, as in the rheology checks): the box stays.
+        [0.0; 3]
+    }
 }

@@ -6,6 +6,7 @@
 //! checks (e.g. one per mesh level plus the observed rate).
 
 pub mod discretisation;
+pub mod liquid;
 pub mod particle;
 pub mod stokes;
 
@@ -83,6 +84,9 @@ pub fn groups() -> Vec<Group> {
         Group { name: "p2-interpolation", about: "P2 interpolation reproduces quadratics on an irregular mesh", run: discretisation::p2_interpolation },
         Group { name: "couette", about: "Couette flow reproduced to round-off", run: stokes::couette },
         Group { name: "particle-startup", about: "homogeneous start-up of shear of the particle material: tau_xy = G_p gamma, N1 = G_p gamma^2, N2 = 0", run: particle::homogeneous_startup },
+        Group { name: "giesekus-steady", about: "steady simple shear of the Giesekus liquid (alpha 0.1/0.2/0.5 x Wi 0.1/1/5) against the closed form: eta, Psi1, Psi2 within 0.5%", run: liquid::steady_shear },
+        Group { name: "giesekus-startup", about: "start-up of shear of the Giesekus liquid (alpha 0.2, Wi 1 and 3) against an accurate integration of the homogeneous ODEs: tau_xy and N1 within 1% at dt 0.04", run: liquid::giesekus_startup },
+        Group { name: "ucm-startup", about: "start-up of shear of the UCM liquid against eta+ = eta_p (1 - exp(-t/lambda)) and its N1, within 1%", run: liquid::ucm_startup },
         Group { name: "mms-viscosity-jump", about: "manufactured Stokes solution with a viscosity jump across a conforming sphere: L2 rates", run: stokes::manufactured_viscosity_jump },
     ]
 }
