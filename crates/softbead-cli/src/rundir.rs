@@ -372,7 +372,8 @@ impl Outputs {
     /// Volume fields: `velocity` (continuous), `pressure` (one value per side
     /// at the particle surface), `particle_stress` τ = G_p(B − I) and
     /// `left_cauchy_green` B (particle side; zero and the identity in the
-    /// matrix), and the cell field `subdomain`. Symmetric tensors in VTK's
+    /// matrix), for a viscoelastic liquid `polymer_stress` τ = G_m(C − I)
+    /// (matrix side; zero in the particle), and the cell field `subdomain`. Symmetric tensors in VTK's
     /// component order xx, yy, zz, xy, yz, xz. Surface: `velocity`, and the
     /// particle side's `pressure` and `particle_stress`.
     ///
@@ -439,6 +440,13 @@ pub fn write_vtu_pair(
         .point_field_by_subdomain("left_cauchy_green", |n, s| {
             on_particle(b, n, s, SYM_IDENTITY)
         });
+    let polymer = sim.matrix_stress();
+    if !polymer.is_empty() {
+        writer.point_field_by_subdomain("polymer_stress", |n, s| match s {
+            Subdomain::Matrix => vtk_order(&sim.matrix_node_value(&polymer, n).unwrap_or([0.0; 6])),
+            Subdomain::Particle => vtk_order(&[0.0; 6]),
+        });
+    }
     let path = volume_path;
     write_atomic(path, |w| writer.write(w)).map_err(|e| io_error("write", path, e))?;
 

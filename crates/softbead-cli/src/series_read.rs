@@ -75,7 +75,7 @@ mod tests {
     #[test]
     fn reads_by_name_and_drops_a_cut_row() {
         let header = SERIES_COLUMNS.join(",");
-        let row = "1,0.02,0.01,44.9,1.01,0.99,1,0,0.001,0,1,0.00025,0.9,3,1e-11,0";
+        let row = "1,0.02,0.01,44.9,1.01,0.99,1,0,0.001,0,1,0.00025,0.9,3,1e-11,0,0.7";
         let text = format!("{header}\n{row}\n2,0.04,0.0");
         let rows = parse_series(&text).unwrap();
         assert_eq!(rows.len(), 1);
@@ -83,6 +83,12 @@ mod tests {
         assert_eq!(rows[0].deformation, 0.01);
         assert_eq!(rows[0].y_c_over_h, 0.00025);
         assert_eq!(rows[0].stokes_iterations, 3);
+        assert_eq!(rows[0].min_eig_c, 0.7);
+        // A series written before the viscoelastic liquid: no min_eig_c, C = I.
+        let old_header = SERIES_COLUMNS[..16].join(",");
+        let old_row = &row[..row.len() - 4];
+        let rows = parse_series(&format!("{old_header}\n{old_row}\n")).unwrap();
+        assert_eq!((rows[0].remeshes, rows[0].min_eig_c), (0, 1.0));
         assert!(parse_series("step,strain\n1,0.1\n")
             .unwrap_err()
             .contains("no column `D`"));

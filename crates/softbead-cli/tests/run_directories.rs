@@ -82,11 +82,11 @@ fn config_errors_exit_with_code_two_and_write_nothing() {
         (
             vec![
                 "--set".into(),
-                "matrix.model=giesekus".into(),
+                "matrix.model=oldroyd-b".into(),
                 "--set".into(),
                 "matrix.mobility=0.2".into(),
             ],
-            &["not implemented yet", "Giesekus/Oldroyd-B/UCM"],
+            &["`matrix.mobility` must be 0 for \"oldroyd-b\"", "Oldroyd-B has no mobility"],
         ),
     ];
     for (args, expected) in cases {

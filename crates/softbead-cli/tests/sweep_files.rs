@@ -87,9 +87,9 @@ const BAD: &[Bad] = &[
         expect: &["s.toml, line", "TOML syntax error"],
     },
     Bad {
-        name: "a model that does not run yet",
-        text: "[set]\n\"matrix.mobility\" = 0.1\n[grid]\n\"matrix.model\" = [\"giesekus\"]\n",
-        expect: &["case model=giesekus", "not implemented yet"],
+        name: "a model whose parameters conflict with it",
+        text: "[grid]\n\"matrix.model\" = [\"ucm\"]\n",
+        expect: &["s.toml, line 2", "must be 0 for \"ucm\"", "(in every case)"],
     },
     Bad {
         name: "slurm options",

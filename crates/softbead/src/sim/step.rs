@@ -742,6 +742,30 @@ impl Simulation {
         }
     }
 
+    /// A matrix P1 field (one value per matrix dof, e.g. [`Self::matrix_stress`])
+    /// at geometry node `node` (edge nodes: mean of the end vertices); `None`
+    /// off the matrix or for a Newtonian liquid.
+    pub fn matrix_node_value<const N: usize>(
+        &self,
+        values: &[[f64; N]],
+        node: u32,
+    ) -> Option<[f64; N]> {
+        let mesh = &self.state.mesh;
+        let nv = mesh.num_vertices();
+        let space = self.matrix_space()?;
+        let at = |v: u32| -> Option<[f64; N]> {
+            let d = space.dof_of_vertex[v as usize];
+            (d != u32::MAX).then(|| values[d as usize])
+        };
+        if (node as usize) < nv {
+            at(node)
+        } else {
+            let [a, b] = mesh.edges[node as usize - nv];
+            let (va, vb) = (at(a)?, at(b)?);
+            Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
+        }
+    }
+
     /// Stokes factorisations so far on the current mesh.
     pub fn num_factorisations(&self) -> usize {
         self.data.solver.num_factorisations
