@@ -931,12 +931,18 @@ mod tests {
             Liquid::Newtonian => panic!("{text}: Newtonian"),
         };
         let g = law("[matrix]\nmodel = \"giesekus\"\nmobility = 0.2\nweissenberg = 2.0\n");
-        assert_eq!((g.relaxation_time, g.mobility, g.solvent_viscosity), (2.0, 0.2, 0.5));
+        assert_eq!(
+            (g.relaxation_time, g.mobility, g.solvent_viscosity),
+            (2.0, 0.2, 0.5)
+        );
         assert!((g.modulus() - 0.25).abs() < 1e-15);
         let o = law("[matrix]\nmodel = \"oldroyd-b\"\nsolvent_fraction = 0.3\n");
         assert_eq!((o.mobility, o.solvent_viscosity), (0.0, 0.3));
         let u = law("[matrix]\nmodel = \"ucm\"\nsolvent_fraction = 0.0\n");
-        assert_eq!((u.mobility, u.solvent_viscosity, u.modulus()), (0.0, 0.0, 1.0));
+        assert_eq!(
+            (u.mobility, u.solvent_viscosity, u.modulus()),
+            (0.0, 0.0, 1.0)
+        );
         let p = parameters(&config::resolve("", BUILT_IN_SOURCE, &[]).unwrap()).unwrap();
         assert_eq!(p.liquid, Liquid::Newtonian);
         assert_eq!(p.refactor_every, 25);

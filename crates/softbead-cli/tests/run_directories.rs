@@ -86,7 +86,10 @@ fn config_errors_exit_with_code_two_and_write_nothing() {
                 "--set".into(),
                 "matrix.mobility=0.2".into(),
             ],
-            &["`matrix.mobility` must be 0 for \"oldroyd-b\"", "Oldroyd-B has no mobility"],
+            &[
+                "`matrix.mobility` must be 0 for \"oldroyd-b\"",
+                "Oldroyd-B has no mobility",
+            ],
         ),
     ];
     for (args, expected) in cases {

@@ -209,7 +209,11 @@ mod tests {
             let cm = crate::physics::tensor::sym_to_mat(&c);
             let lc = crate::physics::tensor::mat_mul(&l, &cm);
             let mut cdot = [[0.0; 3]; 3];
-            let cmi = [[cm[0][0] - 1.0, cm[0][1], cm[0][2]], [cm[1][0], cm[1][1] - 1.0, cm[1][2]], [cm[2][0], cm[2][1], cm[2][2] - 1.0]];
+            let cmi = [
+                [cm[0][0] - 1.0, cm[0][1], cm[0][2]],
+                [cm[1][0], cm[1][1] - 1.0, cm[1][2]],
+                [cm[2][0], cm[2][1], cm[2][2] - 1.0],
+            ];
             let sq = crate::physics::tensor::mat_mul(&cmi, &cmi);
             for i in 0..3 {
                 for j in 0..3 {
@@ -224,7 +228,10 @@ mod tests {
             let fd: Sym3 = std::array::from_fn(|k| (plus[k] - minus[k]) / (2.0 * eps));
             let rate = law.rate(&sym_eigen(&sym_log(&c)), &l);
             for k in 0..6 {
-                assert!((rate[k] - fd[k]).abs() < 1e-7, "C = {c:?}: {rate:?} vs {fd:?}");
+                assert!(
+                    (rate[k] - fd[k]).abs() < 1e-7,
+                    "C = {c:?}: {rate:?} vs {fd:?}"
+                );
             }
         }
     }

@@ -608,7 +608,13 @@ impl Simulation {
                     f64::NAN
                 }
             })
-            .fold(f64::INFINITY, |a, v| if v.is_nan() || a.is_nan() { f64::NAN } else { a.min(v) });
+            .fold(f64::INFINITY, |a, v| {
+                if v.is_nan() || a.is_nan() {
+                    f64::NAN
+                } else {
+                    a.min(v)
+                }
+            });
         min_psi.exp()
     }
 

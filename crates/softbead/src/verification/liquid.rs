@@ -102,8 +102,13 @@ pub fn steady_shear() -> Vec<Check> {
             sim.state.strain
         );
         checks.push(
-            Check::relative(format!("{name}/viscosity"), tau[3] / eta_p, eta, STEADY_TOLERANCE)
-                .with_detail(detail.clone()),
+            Check::relative(
+                format!("{name}/viscosity"),
+                tau[3] / eta_p,
+                eta,
+                STEADY_TOLERANCE,
+            )
+            .with_detail(detail.clone()),
         );
         checks.push(
             Check::relative(
@@ -232,8 +237,12 @@ pub fn giesekus_startup() -> Vec<Check> {
             times[k_peak]
         );
         checks.push(
-            Check::below(format!("{name}/shear-stress-error"), e_shear, STARTUP_TOLERANCE)
-                .with_detail(detail.clone()),
+            Check::below(
+                format!("{name}/shear-stress-error"),
+                e_shear,
+                STARTUP_TOLERANCE,
+            )
+            .with_detail(detail.clone()),
         );
         checks.push(
             Check::below(format!("{name}/N1-error"), e_n1, STARTUP_TOLERANCE)
