@@ -50,11 +50,18 @@ fn column(dir: &Path, name: &str) -> Vec<f64> {
 /// A fault retried once with two half steps: the run finishes on the
 /// configured grid and stays close to the run without the fault.
 fn check_retried(name: &str, plan: &str, step: u64, cause: &str) {
+    check_retried_with(name, plan, step, cause, &[]);
+}
+
+/// [`check_retried`] with extra arguments for both runs.
+fn check_retried_with(name: &str, plan: &str, step: u64, cause: &str, extra: &[&str]) {
     let dir = scratch(name);
     let clean = dir.join("clean");
     let faulty = dir.join("faulty");
-    expect_code(&run_tiny(&clean, &["--set", "run.strain=0.16"]), 0);
-    expect_code(&run_with_fault(&faulty, "0.16", plan, &[]), 0);
+    let mut clean_args = vec!["--set", "run.strain=0.16"];
+    clean_args.extend_from_slice(extra);
+    expect_code(&run_tiny(&clean, &clean_args), 0);
+    expect_code(&run_with_fault(&faulty, "0.16", plan, extra), 0);
     let found = recoveries(&faulty);
     assert_eq!(found.len(), 1, "{found:?}");
     assert_eq!(found[0].0, step);
@@ -102,6 +109,22 @@ fn solver_failure_is_retried_with_half_steps() {
 #[test]
 fn nan_in_b_is_retried_with_half_steps() {
     check_retried("nan-b", "nan-b@step=5", 5, "non-finite values in B");
+}
+
+#[test]
+fn nan_in_the_liquid_conformation_is_retried_with_half_steps() {
+    check_retried_with(
+        "nan-c",
+        "nan-c@step=4",
+        4,
+        "non-finite values in the liquid's log-conformation",
+        &[
+            "--set",
+            "matrix.model=giesekus",
+            "--set",
+            "matrix.mobility=0.2",
+        ],
+    );
 }
 
 #[test]

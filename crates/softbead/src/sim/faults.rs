@@ -21,6 +21,7 @@
 //! | `indefinite-b` | after the step, one B becomes diag(−0.5, 1, 1) | positive-definiteness check, retry |
 //! | `invert-cell` | after the step, one interior vertex of the liquid is reflected through a face, inverting its cells | inverted-element check, remesh |
 //! | `volume-drift` | after the step, the particle surface is scaled by 1.02 about its centroid (+6 % volume) | volume-drift check, stop |
+//! | `nan-c` | after the step, one value of the viscoelastic liquid's ln C becomes NaN (no effect for a Newtonian liquid) | non-finite state check, retry |
 //!
 //! The library never reads the environment: the program installs a plan with
 //! [`install`] (the `softbead` binary reads `SOFTBEAD_INJECT_FAULT`). The plan
@@ -47,16 +48,19 @@ pub enum FaultKind {
     InvertCell,
     /// The particle volume changed by 6 % after the step.
     VolumeDrift,
+    /// A NaN in the liquid's log-conformation after the step.
+    NanC,
 }
 
 /// Every kind, with its name in a plan.
-pub const FAULT_KINDS: [(FaultKind, &str); 6] = [
+pub const FAULT_KINDS: [(FaultKind, &str); 7] = [
     (FaultKind::NanVelocity, "nan-velocity"),
     (FaultKind::SolverFailure, "solver-failure"),
     (FaultKind::NanB, "nan-b"),
     (FaultKind::IndefiniteB, "indefinite-b"),
     (FaultKind::InvertCell, "invert-cell"),
     (FaultKind::VolumeDrift, "volume-drift"),
+    (FaultKind::NanC, "nan-c"),
 ];
 
 impl FaultKind {

@@ -361,6 +361,10 @@ impl Simulation {
         if !b.is_empty() && faults::fires(FaultKind::IndefiniteB) {
             b[0] = [-0.5, 1.0, 1.0, 0.0, 0.0, 0.0];
         }
+        let psi = &mut self.state.matrix_log_conformation;
+        if !psi.is_empty() && faults::fires(FaultKind::NanC) {
+            psi[0][3] = f64::NAN;
+        }
         if faults::fires(FaultKind::InvertCell) {
             invert_an_interior_cell(&mut self.state);
         }
