@@ -39,8 +39,9 @@ pub const PLOT_FILES: [&str; 3] = ["D.png", "theta.png", "yc.png"];
 /// The columns of `series.csv`, in order. Lengths in R, angles in degrees,
 /// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
 /// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
-/// `remeshes` is the running count.
-pub const SERIES_COLUMNS: [&str; 16] = [
+/// `remeshes` is the running count; `min_eig_c` the smallest eigenvalue of
+/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid).
+pub const SERIES_COLUMNS: [&str; 17] = [
     "step",
     "strain",
     "D",
@@ -57,6 +58,7 @@ pub const SERIES_COLUMNS: [&str; 16] = [
     "stokes_iterations",
     "stokes_residual",
     "remeshes",
+    "min_eig_c",
 ];
 
 /// Files a run writes at the top of its directory (the VTU files go below
@@ -202,11 +204,13 @@ pub struct SeriesRow {
     pub stokes_iterations: u64,
     pub stokes_residual: f64,
     pub remeshes: u64,
+    /// Smallest eigenvalue of the liquid's conformation C (1 for a Newtonian liquid).
+    pub min_eig_c: f64,
 }
 
 impl SeriesRow {
     /// The values in [`SERIES_COLUMNS`] order.
-    fn values(&self) -> [f64; 16] {
+    fn values(&self) -> [f64; 17] {
         [
             self.step as f64,
             self.strain,
@@ -224,6 +228,7 @@ impl SeriesRow {
             self.stokes_iterations as f64,
             self.stokes_residual,
             self.remeshes as f64,
+            self.min_eig_c,
         ]
     }
 
@@ -243,6 +248,7 @@ impl SeriesRow {
             stokes_iterations: v[13] as u64,
             stokes_residual: v[14],
             remeshes: v[15] as u64,
+            min_eig_c: v[16],
         }
     }
 }
@@ -366,7 +372,8 @@ impl Outputs {
     /// Volume fields: `velocity` (continuous), `pressure` (one value per side
     /// at the particle surface), `particle_stress` τ = G_p(B − I) and
     /// `left_cauchy_green` B (particle side; zero and the identity in the
-    /// matrix), and the cell field `subdomain`. Symmetric tensors in VTK's
+    /// matrix), for a viscoelastic liquid `polymer_stress` τ = G_m(C − I)
+    /// (matrix side; zero in the particle), and the cell field `subdomain`. Symmetric tensors in VTK's
     /// component order xx, yy, zz, xy, yz, xz. Surface: `velocity`, and the
     /// particle side's `pressure` and `particle_stress`.
     ///
@@ -433,6 +440,13 @@ pub fn write_vtu_pair(
         .point_field_by_subdomain("left_cauchy_green", |n, s| {
             on_particle(b, n, s, SYM_IDENTITY)
         });
+    let polymer = sim.matrix_stress();
+    if !polymer.is_empty() {
+        writer.point_field_by_subdomain("polymer_stress", |n, s| match s {
+            Subdomain::Matrix => vtk_order(&sim.matrix_node_value(&polymer, n).unwrap_or([0.0; 6])),
+            Subdomain::Particle => vtk_order(&[0.0; 6]),
+        });
+    }
     let path = volume_path;
     write_atomic(path, |w| writer.write(w)).map_err(|e| io_error("write", path, e))?;
 
@@ -642,6 +656,7 @@ mod tests {
             stokes_iterations: 3,
             stokes_residual: 1.5e-11,
             remeshes: 0,
+            min_eig_c: 0.5,
         }
     }
 
