@@ -1,18 +1,28 @@
 //! Remeshing the box around the current particle surface.
 //!
 //! The ALE motion distorts the cells; when their quality falls below a threshold
-//! ([`needs_remesh`]) the box is meshed again around the particle surface as it is
-//! now. The surface is *kept*: its triangles (the interface faces, flat, over the
-//! surface vertices) are handed to the [`Mesher`] unchanged, and the mesher contract
-//! puts its points first among the new vertices, bit for bit. The P2 geometry is
-//! then rebuilt with straight interior edges (nodes at the midpoints) and every
-//! particle-surface edge node copied from the old mesh: the surface edges are the
-//! same vertex pairs, so the curved (quadratic) surface, its enclosed volume and
-//! every surface node are exactly the old ones, and no geometric information is
-//! lost at a remesh. Only the interior changes; the fields follow by
-//! [`super::transfer`]. Where a fresh cell folds against the curved surface, its
-//! interior vertices are moved away first ([`super::untangle`]); only if that
-//! fails are the surface edges there straightened, within a volume budget.
+//! ([`needs_remesh`]), or the particle surface has an edge grown too long or too
+//! curved ([`surface_needs_remesh`]), the box is meshed again around the particle
+//! surface as it is now:
+//!
+//! 1. the curved (P2) surface triangulation is improved on the surface itself
+//!    ([`super::surface_remesh`]: exact splits, guarded collapses, Delaunay flips,
+//!    smoothing by closest-point projection, enclosed volume restored); a surface
+//!    that needs none of this is kept bit for bit;
+//! 2. its flat triangles are handed to the [`Mesher`], whose contract puts their
+//!    points first among the new vertices, bit for bit;
+//! 3. the P2 geometry is rebuilt with straight interior edges (nodes at the
+//!    midpoints) and every particle-surface edge node from step 1, so the curved
+//!    surface is exactly the improved one;
+//! 4. where a fresh cell folds against the curved surface, its interior vertices are
+//!    moved away first ([`super::untangle`]); only if that fails are the surface
+//!    edges there straightened, within a volume budget, and the volume restored by
+//!    a normal shift of the surface;
+//! 5. a mesh that still fails because thin parts of the particle (the tips of a
+//!    strongly deformed one) are filled with bad cells spanning four surface
+//!    vertices is made once more with a vertex embedded in each such cell.
+//!
+//! The fields follow by [`super::transfer`].
 //!
 //! Quality is measured on both levels of the geometry:
 //! - the straight cells' normalised radius ratio `ρ = 3 r_in / r_circ`
@@ -198,12 +208,50 @@ pub fn remesh(
     }
     let mut curved = curved_surface(old, &old_faces);
     let surface_report = curved.remesh(sizes.at_particle);
-    if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
-        eprintln!("surface remesh {surface_report:?}; after: {:?}", curved.needs_remesh(sizes.at_particle));
-    }
     let surface = curved.flat();
-    let lin = mesher.mesh(&old.linear.domain, &surface, sizes)?;
-    let changed = |reason: String| RemeshError::SurfaceChanged { reason };
+    // A first mesh whose thin particle tips are filled with bad cells spanning
+    // four surface vertices is made again with a vertex embedded in each.
+    let (mesh, repair_volume_change) =
+        match volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &[]) {
+            Ok(built) => built,
+            Err((e, inside)) if !inside.is_empty() => {
+                volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &inside)
+                    .map_err(|(e2, _)| if matches!(e2, RemeshError::Mesher(_)) { e } else { e2 })?
+            }
+            Err((e, _)) => return Err(e),
+        };
+    Ok(Remeshed {
+        mesh,
+        surface: surface_report,
+        repair_volume_change,
+    })
+}
+
+/// Cells spanning four surface vertices whose straight radius ratio is below
+/// this, or whose curved `det J` ratio is below [`UNTANGLE_TARGET`], get a vertex
+/// at their centroid on a second try.
+const SPANNING_CELL_QUALITY: f64 = 0.2;
+
+/// Meshes the box around `surface` (the flat triangulation of `curved`), with
+/// `inside` embedded in the particle, and builds the P2 geometry with `curved`'s
+/// edge nodes on the surface; untangles and repairs it (module docs). On failure,
+/// also returns the centroids of the particle cells that span four surface
+/// vertices and are bad (the points to embed on a second try).
+#[allow(clippy::too_many_arguments)]
+fn volume_mesh(
+    old: &QuadraticMesh,
+    curved: &CurvedSurface,
+    surface: &SurfaceMesh,
+    mesher: &dyn Mesher,
+    sizes: &MeshSizes,
+    min_quality: f64,
+    inside: &[Point],
+) -> Result<(QuadraticMesh, f64), (RemeshError, Vec<Point>)> {
+    let no_hint = |e: RemeshError| (e, Vec::new());
+    let lin = mesher
+        .mesh_with_points(&old.linear.domain, surface, sizes, inside)
+        .map_err(|e| no_hint(e.into()))?;
+    let changed = |reason: String| no_hint(RemeshError::SurfaceChanged { reason });
     let np = surface.num_points();
     if lin.num_vertices() < np {
         return Err(changed(format!(
@@ -248,18 +296,17 @@ pub fn remesh(
     // First move interior vertices away from folding curved faces (no change of
     // the particle); straighten surface edges only where that is not enough.
     super::untangle::relocate_interior_vertices(&mut mesh, np, UNTANGLE_TARGET, min_quality);
-    if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
-        debug_folded_cells(&mesh, np);
-    }
     straighten_folded_cells(&mut mesh);
     let health = mesh_health(&mesh);
     let repaired_volume = volume(&mesh);
     let relative_change = (repaired_volume / kept_volume - 1.0).abs();
+    let failed = |e: RemeshError, mesh: &QuadraticMesh| Err((e, spanning_cell_centroids(mesh, np, sizes.at_particle)));
     if relative_change > MAX_REPAIR_VOLUME_CHANGE {
-        return Err(RemeshError::RepairChangesVolume {
+        let e = RemeshError::RepairChangesVolume {
             relative_change,
             allowed: MAX_REPAIR_VOLUME_CHANGE,
-        });
+        };
+        return failed(e, &mesh);
     }
     if relative_change > 0.0 {
         restore_volume(&mut mesh, kept_volume);
@@ -269,30 +316,58 @@ pub fn remesh(
     let positive_det_j = health.min_relative_det_j > 0.0;
     if let Some(cell) = health.worst_cell {
         if !good_ratio {
-            return Err(RemeshError::LowQuality {
+            let e = RemeshError::LowQuality {
                 radius_ratio: health.min_radius_ratio,
                 threshold: min_quality,
                 cell,
                 centroid: centroid(&mesh.linear, cell),
-            });
+            };
+            return failed(e, &mesh);
         }
     }
     if let Some(cell) = health.worst_curved_cell {
         if !positive_det_j {
-            return Err(RemeshError::InvertedCurvedCell {
+            let e = RemeshError::InvertedCurvedCell {
                 cell,
                 relative_det_j: health.min_relative_det_j,
                 centroid: centroid(&mesh.linear, cell),
-            });
+            };
+            return failed(e, &mesh);
         }
     }
-    Ok(Remeshed {
-        mesh,
-        surface: surface_report,
-        repair_volume_change: relative_change,
-    })
+    Ok((mesh, relative_change))
 }
 
+/// Centroids of the particle cells whose four vertices are all surface vertices
+/// (the first `np`) and that are bad: straight radius ratio below
+/// [`SPANNING_CELL_QUALITY`], or curved `det J` ratio below [`UNTANGLE_TARGET`].
+/// Of neighbouring ones only the first is kept: no two are closer than
+/// [`EMBEDDED_SPACING`] times `h` (close embedded vertices make slivers).
+fn spanning_cell_centroids(mesh: &QuadraticMesh, np: usize, h: f64) -> Vec<Point> {
+    let samples = JacobianSamples::new();
+    let candidates: Vec<Point> = (0..mesh.num_cells())
+        .filter(|&c| {
+            mesh.linear.cell_subdomain[c] == Subdomain::Particle
+                && mesh.linear.cells[c].iter().all(|&v| (v as usize) < np)
+                && (cell_quality(mesh.linear.cell_points(c)).radius_ratio < SPANNING_CELL_QUALITY
+                    || samples.relative_det_j(&mesh.cell_geometry(c)) < UNTANGLE_TARGET)
+        })
+        .map(|c| centroid(&mesh.linear, c))
+        .collect();
+    let mut kept: Vec<Point> = Vec::new();
+    for p in candidates {
+        if kept
+            .iter()
+            .all(|q| crate::mesh::norm(crate::mesh::sub(p, *q)) >= EMBEDDED_SPACING * h)
+        {
+            kept.push(p);
+        }
+    }
+    kept
+}
+
+/// Smallest distance between embedded vertices, relative to the particle size.
+const EMBEDDED_SPACING: f64 = 0.6;
 /// Why the particle surface of `mesh` asks for a remesh at target size `h`, if it
 /// does ([`CurvedSurface::needs_remesh`]: an edge grown too long or too curved).
 pub fn surface_needs_remesh(mesh: &QuadraticMesh, h: f64) -> Option<String> {
@@ -396,32 +471,6 @@ fn straighten_folded_cells(mesh: &mut QuadraticMesh) {
                         p[d] = 0.5 * (p[d] + mid[d]);
                     }
                 }
-            }
-        }
-    }
-}
-
-fn debug_folded_cells(mesh: &QuadraticMesh, np: usize) {
-    let samples = JacobianSamples::new();
-    for c in 0..mesh.num_cells() {
-        let r = samples.relative_det_j(&mesh.cell_geometry(c));
-        let ratio = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
-        if r < REPAIR_RELATIVE_DET_J || ratio < 0.05 {
-            let cell = mesh.linear.cells[c];
-            let on_surface = cell.iter().filter(|&&v| (v as usize) < np).count();
-            eprintln!(
-                "folded cell {c}: rel detJ {r:.3}, {:?}, {on_surface} surface vertices, ratio {:.3}",
-                mesh.linear.cell_subdomain[c],
-                cell_quality(mesh.linear.cell_points(c)).radius_ratio
-            );
-            let nodes = mesh.cell_nodes[c];
-            for (k, [a, b]) in TET_EDGES.iter().enumerate() {
-                let (pa, pb, pe) = (mesh.node(nodes[*a]), mesh.node(nodes[*b]), mesh.node(nodes[4 + k]));
-                let len = crate::mesh::norm(crate::mesh::sub(pb, pa));
-                let mid: Point = std::array::from_fn(|d| 0.5 * (pa[d] + pb[d]));
-                let off = crate::mesh::sub(pe, mid);
-                let along = crate::mesh::dot(off, crate::mesh::sub(pb, pa)) / (len * len);
-                eprintln!("  edge {k} ({},{}): len {len:.3} offset {:.3} along {along:.3}", cell[*a], cell[*b], crate::mesh::norm(off) / len);
             }
         }
     }

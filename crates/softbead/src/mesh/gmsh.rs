@@ -54,6 +54,8 @@ pub const PARTICLE_VOLUME: i64 = 2;
 pub const SIZE_FACTOR: f64 = 0.8;
 
 const GEO_FILE: &str = "domain.geo";
+/// Tag of the first point embedded in the particle (the box corners are 1–8).
+const FIRST_INSIDE_POINT: usize = 1001;
 /// Inside the particle the size grows from this fraction of `at_particle` at the
 /// surface to `at_particle` one `at_particle` deep: a strongly deformed particle's
 /// thin tips then have vertices inside, not only cells spanning four surface
@@ -91,9 +93,19 @@ impl Mesher for Gmsh {
         particle: &SurfaceMesh,
         sizes: &MeshSizes,
     ) -> Result<TetMesh, MeshError> {
+        self.mesh_with_points(domain, particle, sizes, &[])
+    }
+
+    fn mesh_with_points(
+        &self,
+        domain: &BoxDomain,
+        particle: &SurfaceMesh,
+        sizes: &MeshSizes,
+        inside: &[Point],
+    ) -> Result<TetMesh, MeshError> {
         check_particle_in_box(domain, particle, sizes)?;
         let dir = WorkDir::new(self.keep_files.as_deref())?;
-        let result = self.mesh_in(dir.path(), domain, particle, sizes);
+        let result = self.mesh_in(dir.path(), domain, particle, sizes, inside);
         drop(dir);
         result
     }
@@ -121,12 +133,13 @@ impl Gmsh {
         domain: &BoxDomain,
         particle: &SurfaceMesh,
         sizes: &MeshSizes,
+        inside: &[Point],
     ) -> Result<TetMesh, MeshError> {
         let images = periodic_images(domain, particle, sizes);
         write_file(&dir.join(SURFACE_FILE), &surface_msh(particle, &images))?;
         write_file(
             &dir.join(GEO_FILE),
-            &geo_script(domain, sizes, images.len()),
+            &geo_script(domain, sizes, images.len(), inside),
         )?;
         let output_path = dir.join(OUTPUT_FILE);
         // A stale output from an earlier run in a kept directory must not be read.
@@ -272,7 +285,14 @@ fn periodic_images(domain: &BoxDomain, particle: &SurfaceMesh, sizes: &MeshSizes
 }
 
 /// The gmsh script: box, periodicity, volumes, physical groups, size field.
-fn geo_script(domain: &BoxDomain, sizes: &MeshSizes, num_images: usize) -> String {
+/// The gmsh script (module docs); `inside` are points embedded in the particle
+/// volume (`Point{…} In Volume{2}`), tagged from [`FIRST_INSIDE_POINT`].
+fn geo_script(
+    domain: &BoxDomain,
+    sizes: &MeshSizes,
+    num_images: usize,
+    inside: &[Point],
+) -> String {
     let (lo, hi) = (domain.min(), domain.max());
     let mut s = String::new();
     let _ = writeln!(
@@ -354,6 +374,17 @@ fn geo_script(domain: &BoxDomain, sizes: &MeshSizes, num_images: usize) -> Strin
     let _ = writeln!(s, "Surface Loop(2) = {{{PARTICLE_SURFACE}}};");
     let _ = writeln!(s, "Volume(1) = {{1, 2}}; // matrix");
     let _ = writeln!(s, "Volume(2) = {{2}}; // particle");
+    for (k, p) in inside.iter().enumerate() {
+        let tag = FIRST_INSIDE_POINT + k;
+        let _ = writeln!(s, "Point({tag}) = {{{:e}, {:e}, {:e}}};", p[0], p[1], p[2]);
+    }
+    if !inside.is_empty() {
+        let _ = writeln!(
+            s,
+            "Point{{{FIRST_INSIDE_POINT}:{}}} In Volume{{2}};",
+            FIRST_INSIDE_POINT + inside.len() - 1
+        );
+    }
     let _ = writeln!(s, "Physical Volume({MATRIX_VOLUME}) = {{1}};");
     let _ = writeln!(s, "Physical Volume({PARTICLE_VOLUME}) = {{2}};");
     let (at, far, grading) = (sizes.at_particle, sizes.far, sizes.grading_distance);

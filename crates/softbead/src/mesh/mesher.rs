@@ -38,6 +38,22 @@ pub trait Mesher {
         particle: &SurfaceMesh,
         sizes: &MeshSizes,
     ) -> Result<TetMesh, MeshError>;
+
+    /// As [`Mesher::mesh`], with `inside` (points strictly inside the particle)
+    /// to be made mesh vertices: where the particle is thinner than the mesh size
+    /// (the tips of a strongly deformed one) the mesher may otherwise fill it with
+    /// cells spanning four surface vertices. A mesher that cannot embed points
+    /// meshes without them (the default).
+    fn mesh_with_points(
+        &self,
+        domain: &BoxDomain,
+        particle: &SurfaceMesh,
+        sizes: &MeshSizes,
+        inside: &[Point],
+    ) -> Result<TetMesh, MeshError> {
+        let _ = inside;
+        self.mesh(domain, particle, sizes)
+    }
 }
 
 /// Target element sizes (edge lengths), in particle radii like every length.

@@ -121,8 +121,9 @@ pub const STARTUP_SUBSTEPS: u32 = 4;
 /// (when that is below `remesh_quality`).
 pub const REMESH_HYSTERESIS: f64 = 0.6;
 
-/// Factors on the particle mesh size of the successive attempts of a remesh.
-pub const REMESH_SIZE_FACTORS: [f64; 3] = [1.0, 0.9, 1.1];
+/// Factors on the particle mesh size and on `min_quality` of the successive
+/// attempts of a remesh.
+pub const REMESH_ATTEMPTS: [(f64, f64); 4] = [(1.0, 1.0), (0.9, 1.0), (1.1, 1.0), (1.0, 0.2)];
 
 /// At a remesh, new particle vertices may lie this fraction of the particle mesh
 /// size outside the old particle and still take the closest old value (the
@@ -640,9 +641,6 @@ impl Simulation {
         let cells_need = crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q);
         let surface_need =
             crate::ale::remesh::surface_needs_remesh(&self.state.mesh, self.params.mesh.at_particle);
-        if std::env::var_os("SOFTBEAD_DEBUG_REMESH").is_some() {
-            eprintln!("remesh? cells {cells_need:?} surface {surface_need:?}");
-        }
         if cells_need.is_none() && surface_need.is_none() {
             return Ok(false);
         }
@@ -656,19 +654,21 @@ impl Simulation {
         use crate::ale::transfer::{TransferOptions, TransferPlan};
         let t = Instant::now();
         // A remesh that fails (a sliver, a fold the repair cannot undo) is tried
-        // again with slightly different particle sizes: another triangulation.
+        // again with slightly different particle sizes (another triangulation),
+        // and last with a lower quality bar.
         let mut attempt = 0;
         let remeshed = loop {
+            let (size_factor, quality_factor) = REMESH_ATTEMPTS[attempt];
             let mut sizes = self.params.mesh;
-            sizes.at_particle *= REMESH_SIZE_FACTORS[attempt];
+            sizes.at_particle *= size_factor;
             match crate::ale::remesh::remesh(
                 &self.state.mesh,
                 &Gmsh::default(),
                 &sizes,
-                self.params.min_quality,
+                quality_factor * self.params.min_quality,
             ) {
                 Ok(r) => break r,
-                Err(e) if attempt + 1 < REMESH_SIZE_FACTORS.len() && e.is_retryable() => {
+                Err(e) if attempt + 1 < REMESH_ATTEMPTS.len() && e.is_retryable() => {
                     attempt += 1;
                 }
                 Err(e) => return Err(e.into()),
@@ -709,7 +709,7 @@ impl Simulation {
                 old_space,
                 &new_mesh,
                 &new_space,
-                &TransferOptions::default(),
+                &options,
             )?;
             self.state.matrix_log_conformation = plan.apply(&self.state.matrix_log_conformation)?;
             let g_flat: Vec<[f64; 9]> = self
