@@ -902,6 +902,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn every_ready_case_is_valid() {
+        // The cases shipped in cases/ resolve and map onto the library's parameters.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).expect("cases/") {
+            let path = entry.expect("entry").path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let config = config::resolve_file(&path, &[])
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                parameters(&config).unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+                names.push(path.file_name().unwrap().to_string_lossy().into_owned());
+            }
+        }
+        names.sort();
+        assert!(names.len() >= 4, "{names:?}");
+    }
+
+    #[test]
     fn steps_end_on_the_strain() {
         assert_eq!(steps_and_dt(10.0, 0.02), (500, 0.02));
         assert_eq!(steps_and_dt(0.2, 0.02), (10, 0.02));

@@ -191,3 +191,28 @@ fn list_shows_every_case_in_order_under_stable_names() {
     expect_code(&result, 2);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn every_shipped_sweep_file_lists_its_cases() {
+    // The sweep files in sweeps/ (the commands in the docs) plan without error.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&dir).expect("sweeps/") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_softbead"))
+            .args(["sweep", path.to_str().unwrap(), "--list"])
+            .output()
+            .expect("softbead runs");
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            path.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        checked += 1;
+    }
+    assert!(checked >= 3, "{checked} sweep files");
+}

@@ -32,12 +32,12 @@
 //!   is a cubic in `ξ`, so the rule gives its mean exactly; the ratio is 1 for an
 //!   affine cell and reaches 0 where the curved map folds over.
 
+use super::surface_remesh::{CurvedSurface, SurfaceRemeshReport};
 use crate::fem::element::{p2_ref_gradients, p2_reference_nodes, MapAtPoint, P2_NODES};
 use crate::fem::quadrature::Quadrature;
 use crate::mesh::mesher::{MeshError, MeshSizes, Mesher};
 use crate::mesh::quality::cell_quality;
 use crate::mesh::surface::SurfaceMesh;
-use super::surface_remesh::{CurvedSurface, SurfaceRemeshReport};
 use crate::mesh::{Point, QuadraticMesh, Subdomain, TetMesh, TET_EDGES, TET_FACES};
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -215,8 +215,15 @@ pub fn remesh(
         match volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &[]) {
             Ok(built) => built,
             Err((e, inside)) if !inside.is_empty() => {
-                volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &inside)
-                    .map_err(|(e2, _)| if matches!(e2, RemeshError::Mesher(_)) { e } else { e2 })?
+                volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &inside).map_err(
+                    |(e2, _)| {
+                        if matches!(e2, RemeshError::Mesher(_)) {
+                            e
+                        } else {
+                            e2
+                        }
+                    },
+                )?
             }
             Err((e, _)) => return Err(e),
         };
@@ -300,7 +307,9 @@ fn volume_mesh(
     let health = mesh_health(&mesh);
     let repaired_volume = volume(&mesh);
     let relative_change = (repaired_volume / kept_volume - 1.0).abs();
-    let failed = |e: RemeshError, mesh: &QuadraticMesh| Err((e, spanning_cell_centroids(mesh, np, sizes.at_particle)));
+    let failed = |e: RemeshError, mesh: &QuadraticMesh| {
+        Err((e, spanning_cell_centroids(mesh, np, sizes.at_particle)))
+    };
     if relative_change > MAX_REPAIR_VOLUME_CHANGE {
         let e = RemeshError::RepairChangesVolume {
             relative_change,
@@ -693,7 +702,9 @@ pub(crate) mod fixtures {
     pub fn remeshed() -> &'static QuadraticMesh {
         static MESH: OnceLock<QuadraticMesh> = OnceLock::new();
         MESH.get_or_init(|| {
-            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01).expect("remesh of the base").mesh
+            remesh(base(), &Gmsh::default(), &other_sizes(), 0.01)
+                .expect("remesh of the base")
+                .mesh
         })
     }
 
@@ -861,7 +872,9 @@ mod tests {
         let sheared = mapped(before, shear(0.3, f64::INFINITY, f64::INFINITY));
         let m0 = shape_metrics(&particle_surface(before));
         let m1 = shape_metrics(&curved_surface(&sheared));
-        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01).unwrap().mesh;
+        let new = remesh(&sheared, &Gmsh::default(), &base_sizes(), 0.01)
+            .unwrap()
+            .mesh;
         let m2 = shape_metrics(&particle_surface(&new));
         // The same surface triangles, listed in the new mesh's order.
         assert_eq!(curved_surface(&new).len(), curved_surface(&sheared).len());
@@ -887,7 +900,9 @@ mod tests {
         let mut moved = mapped(base(), |p| [p[0] + shift[0], p[1], p[2] + shift[2]]);
         moved.linear.domain.centre_xz[0] += shift[0];
         moved.linear.domain.centre_xz[1] += shift[2];
-        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01).unwrap().mesh;
+        let new = remesh(&moved, &Gmsh::default(), &other_sizes(), 0.01)
+            .unwrap()
+            .mesh;
         assert_eq!(new.linear.domain.centre_xz, moved.linear.domain.centre_xz);
         let (lo, hi) = (new.linear.domain.min(), new.linear.domain.max());
         assert!(new

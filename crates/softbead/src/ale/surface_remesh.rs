@@ -162,7 +162,7 @@ fn closest_on_patch(x: &[Point; 6], p: Point) -> (Point, f64) {
         let (a, b, c) = (dot(ts, ts), dot(ts, tt), dot(tt, tt));
         let (g1, g2) = (dot(ts, r), dot(tt, r));
         let det = a * c - b * b;
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             break;
         }
         let (ds_, dt_) = ((c * g1 - b * g2) / det, (a * g2 - b * g1) / det);
@@ -263,7 +263,11 @@ fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
 impl CurvedSurface {
     /// The surface of vertices `points` and outward `triangles`, with
     /// `edge_points[t]` the nodes of triangle `t`'s edges (0,1), (1,2), (2,0).
-    pub fn from_six_node(points: Vec<Point>, triangles: Vec<[u32; 3]>, edge_points: &[[Point; 3]]) -> Self {
+    pub fn from_six_node(
+        points: Vec<Point>,
+        triangles: Vec<[u32; 3]>,
+        edge_points: &[[Point; 3]],
+    ) -> Self {
         let mut edge_nodes = HashMap::with_capacity(3 * triangles.len());
         for (tri, e) in triangles.iter().zip(edge_points) {
             for i in 0..3 {
@@ -365,7 +369,9 @@ impl CurvedSurface {
         let x = t.map(|v| self.points[v as usize]);
         let e = [(0, 1), (1, 2), (2, 0)].map(|(i, j)| self.edge_nodes[&key(t[i], t[j])]);
         std::array::from_fn(|k| {
-            (0..3).map(|v| l[v] * (2.0 * l[v] - 1.0) * x[v][k]).sum::<f64>()
+            (0..3)
+                .map(|v| l[v] * (2.0 * l[v] - 1.0) * x[v][k])
+                .sum::<f64>()
                 + 4.0 * l[0] * l[1] * e[0][k]
                 + 4.0 * l[1] * l[2] * e[1][k]
                 + 4.0 * l[2] * l[0] * e[2][k]
@@ -530,7 +536,10 @@ impl CurvedSurface {
         let c = third(self.triangles[t1], keep, gone);
         let d = third(self.triangles[t2], keep, gone);
         // Link condition: the end points share exactly the two opposite vertices.
-        let common = n_keep.iter().filter(|v| n_gone.binary_search(v).is_ok()).count();
+        let common = n_keep
+            .iter()
+            .filter(|v| n_gone.binary_search(v).is_ok())
+            .count();
         if common != 2 {
             return None;
         }
@@ -588,8 +597,7 @@ impl CurvedSurface {
         touched: &mut HashSet<u32>,
     ) -> usize {
         let mut adj = Adjacency::new(self);
-        let mut queue: Vec<(u32, u32)> =
-            adj.owner.keys().filter(|(a, b)| a < b).copied().collect();
+        let mut queue: Vec<(u32, u32)> = adj.owner.keys().filter(|(a, b)| a < b).copied().collect();
         queue.sort_unstable();
         let max_flips = 4 * queue.len() + 10;
         let mut flips = 0;
@@ -665,12 +673,21 @@ impl CurvedSurface {
             }
             let p = self.points[v as usize];
             let mean: Point = std::array::from_fn(|k| {
-                ring.iter().map(|&w| self.points[w as usize][k]).sum::<f64>() / ring.len() as f64
+                ring.iter()
+                    .map(|&w| self.points[w as usize][k])
+                    .sum::<f64>()
+                    / ring.len() as f64
             });
             let target = reference.closest_point(lerp3(p, mean, 0.5));
             let keeps_shape = adj.around[v as usize].iter().all(|&t| {
                 let tri = self.triangles[t];
-                let at = |w: u32| if w == v { target } else { self.points[w as usize] };
+                let at = |w: u32| {
+                    if w == v {
+                        target
+                    } else {
+                        self.points[w as usize]
+                    }
+                };
                 within_turn(
                     flat_normal(tri.map(|w| self.points[w as usize])),
                     flat_normal(tri.map(at)),
@@ -687,7 +704,13 @@ impl CurvedSurface {
                 let pw = self.points[w as usize];
                 // An edge already beyond the thresholds may stay so.
                 Self::acceptable_edge(h, target, pw, node, COLLAPSE_MARGIN)
-                    || !Self::acceptable_edge(h, p, pw, self.edge_nodes[&key(v, w)], COLLAPSE_MARGIN)
+                    || !Self::acceptable_edge(
+                        h,
+                        p,
+                        pw,
+                        self.edge_nodes[&key(v, w)],
+                        COLLAPSE_MARGIN,
+                    )
             });
             if !acceptable {
                 continue;
@@ -812,10 +835,16 @@ mod tests {
         for t in &s.triangles {
             for i in 0..3 {
                 assert!(directed.insert((t[i], t[(i + 1) % 3])), "edge used twice");
-                assert!(s.edge_node(t[i], t[(i + 1) % 3]).is_some(), "edge without node");
+                assert!(
+                    s.edge_node(t[i], t[(i + 1) % 3]).is_some(),
+                    "edge without node"
+                );
             }
         }
-        assert!(directed.iter().all(|&(a, b)| directed.contains(&(b, a))), "not closed");
+        assert!(
+            directed.iter().all(|&(a, b)| directed.contains(&(b, a))),
+            "not closed"
+        );
         s.flat().check_closed_outward().expect("closed and outward");
     }
 
@@ -837,9 +866,17 @@ mod tests {
         let n0 = s.triangles.len();
         let report = s.remesh(0.25);
         check_closed_outward(&s);
-        assert!(report.splits > 0 && s.triangles.len() > 2 * n0, "{report:?}");
+        assert!(
+            report.splits > 0 && s.triangles.len() > 2 * n0,
+            "{report:?}"
+        );
         let m1 = shape_metrics(&s.six_node());
-        assert!((m1.volume / m0.volume - 1.0).abs() < 1e-12, "{} {}", m0.volume, m1.volume);
+        assert!(
+            (m1.volume / m0.volume - 1.0).abs() < 1e-12,
+            "{} {}",
+            m0.volume,
+            m1.volume
+        );
         // Nodes stay on the old surface to the quadratic interpolation error.
         assert!(report.max_shift < 2e-3, "{report:?}");
         assert!(report.volume_change.abs() < 1e-3, "{report:?}");
@@ -874,6 +911,10 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst < 5e-3, "worst distance from the ellipsoid {worst}");
         assert!((m.volume / exact_volume - 1.0).abs() < 2e-3);
-        assert!(s.flat().min_angle_deg() > 15.0, "{}", s.flat().min_angle_deg());
+        assert!(
+            s.flat().min_angle_deg() > 15.0,
+            "{}",
+            s.flat().min_angle_deg()
+        );
     }
 }

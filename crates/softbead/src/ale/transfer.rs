@@ -957,7 +957,9 @@ mod tests {
         let health = mesh_health(&old);
         println!("deformed: {health:?}");
         assert!(health.min_radius_ratio > 0.0 && health.min_relative_det_j > 0.0);
-        let new = remesh(&old, &Gmsh::default(), &base_sizes(), 0.05).unwrap().mesh;
+        let new = remesh(&old, &Gmsh::default(), &base_sizes(), 0.05)
+            .unwrap()
+            .mesh;
         for s in Subdomain::ALL {
             let (os, ns) = (space(&old, s, false), space(&new, s, false));
             let out = transfer_p1(&old, &os, &dof_values(&old, &os, linear), &new, &ns).unwrap();

@@ -135,4 +135,3 @@ impl BinGrid {
         &self.items[self.start[bin] as usize..self.start[bin + 1] as usize]
     }
 }
-

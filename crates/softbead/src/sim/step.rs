@@ -639,8 +639,10 @@ impl Simulation {
         let q = self.params.remesh_quality;
         let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
         let cells_need = crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q);
-        let surface_need =
-            crate::ale::remesh::surface_needs_remesh(&self.state.mesh, self.params.mesh.at_particle);
+        let surface_need = crate::ale::remesh::surface_needs_remesh(
+            &self.state.mesh,
+            self.params.mesh.at_particle,
+        );
         if cells_need.is_none() && surface_need.is_none() {
             return Ok(false);
         }
@@ -704,13 +706,8 @@ impl Simulation {
             // interpolation on the matrix subdomain (interpolating Ψ keeps
             // C = e^Ψ positive definite).
             let new_space = SubdomainSpace::new(&new_mesh, &new_periodic, Subdomain::Matrix);
-            let plan = TransferPlan::p1(
-                &self.state.mesh,
-                old_space,
-                &new_mesh,
-                &new_space,
-                &options,
-            )?;
+            let plan =
+                TransferPlan::p1(&self.state.mesh, old_space, &new_mesh, &new_space, &options)?;
             self.state.matrix_log_conformation = plan.apply(&self.state.matrix_log_conformation)?;
             let g_flat: Vec<[f64; 9]> = self
                 .state
