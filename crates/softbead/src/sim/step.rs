@@ -770,20 +770,7 @@ impl Simulation {
         values: &[[f64; N]],
         node: u32,
     ) -> Option<[f64; N]> {
-        let mesh = &self.state.mesh;
-        let nv = mesh.num_vertices();
-        let space = &self.data.particle;
-        let at = |v: u32| -> Option<[f64; N]> {
-            let d = space.dof_of_vertex[v as usize];
-            (d != u32::MAX).then(|| values[d as usize])
-        };
-        if (node as usize) < nv {
-            at(node)
-        } else {
-            let [a, b] = mesh.edges[node as usize - nv];
-            let (va, vb) = (at(a)?, at(b)?);
-            Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
-        }
+        subdomain_node_value(&self.state.mesh, &self.data.particle, values, node)
     }
 
     /// A matrix P1 field (one value per matrix dof, e.g. [`Self::matrix_stress`])
@@ -794,20 +781,7 @@ impl Simulation {
         values: &[[f64; N]],
         node: u32,
     ) -> Option<[f64; N]> {
-        let mesh = &self.state.mesh;
-        let nv = mesh.num_vertices();
-        let space = self.matrix_space()?;
-        let at = |v: u32| -> Option<[f64; N]> {
-            let d = space.dof_of_vertex[v as usize];
-            (d != u32::MAX).then(|| values[d as usize])
-        };
-        if (node as usize) < nv {
-            at(node)
-        } else {
-            let [a, b] = mesh.edges[node as usize - nv];
-            let (va, vb) = (at(a)?, at(b)?);
-            Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
-        }
+        subdomain_node_value(&self.state.mesh, self.matrix_space()?, values, node)
     }
 
     /// Stokes factorisations so far on the current mesh.
@@ -897,5 +871,27 @@ fn mean_particle_velocity(
     } else {
         // No particle (a box of liquid, as in the rheology checks): the box stays.
         [0.0; 3]
+    }
+}
+
+/// A P1 field of one subdomain (one value per dof of `space`) at geometry node
+/// `node` (edge nodes: mean of the end vertices); `None` off the subdomain.
+fn subdomain_node_value<const N: usize>(
+    mesh: &QuadraticMesh,
+    space: &SubdomainSpace,
+    values: &[[f64; N]],
+    node: u32,
+) -> Option<[f64; N]> {
+    let nv = mesh.num_vertices();
+    let at = |v: u32| -> Option<[f64; N]> {
+        let d = space.dof_of_vertex[v as usize];
+        (d != u32::MAX).then(|| values[d as usize])
+    };
+    if (node as usize) < nv {
+        at(node)
+    } else {
+        let [a, b] = mesh.edges[node as usize - nv];
+        let (va, vb) = (at(a)?, at(b)?);
+        Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
     }
 }
