@@ -1,4 +1,5 @@
-//! PNG plots of a run's series against strain: `D.png`, `theta.png`, `yc.png`.
+//! PNG plots of a run's series against strain: `D.png`, `theta.png`, `yc.png`;
+//! and `shape.png`, the particle's section by the shear plane through its centre.
 //!
 //! Text (titles, tick labels, axis names) needs a TrueType font, read once at
 //! run time from `SOFTBEAD_PLOT_FONT` or else Debian's DejaVu Sans
@@ -84,6 +85,88 @@ pub fn write_plots(dir: &Path, rows: &[SeriesRow]) -> Result<(), String> {
         std::fs::rename(&partial, &target)
             .map_err(|e| format!("cannot write {}: {e}", target.display()))?;
     }
+    Ok(())
+}
+
+/// The particle's section by the plane `z = z_c` (segments in `(x, y)`, see
+/// `softbead::analysis::shape::cross_section`) between the walls `y = ±H/2`,
+/// drawn to `shape.png` with equal scales on both axes; `caption` says when.
+pub fn write_shape(
+    dir: &Path,
+    segments: &[[[f64; 2]; 2]],
+    height: f64,
+    caption: &str,
+) -> Result<(), String> {
+    if segments.is_empty() {
+        return Ok(());
+    }
+    let target = dir.join(SHAPE_FILE);
+    let partial = dir.join(partial_name(SHAPE_FILE));
+    draw_shape(&partial, segments, height, caption, have_font())
+        .map_err(|e| format!("cannot draw {}: {e}", target.display()))?;
+    std::fs::rename(&partial, &target)
+        .map_err(|e| format!("cannot write {}: {e}", target.display()))
+}
+
+/// The file of [`write_shape`].
+pub const SHAPE_FILE: &str = "shape.png";
+
+fn draw_shape(
+    path: &Path,
+    segments: &[[[f64; 2]; 2]],
+    height: f64,
+    caption: &str,
+    text: bool,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = (2 * segments.len()) as f64;
+    let x_mid = segments.iter().flatten().map(|p| p[0]).sum::<f64>() / n;
+    let (label_x, label_y) = if text { (45, 60) } else { (8, 8) };
+    // Equal scales: the x range follows the drawing area's aspect.
+    let (area_w, area_h) = (
+        (WIDTH - 40 - label_y) as f64,
+        (HEIGHT - 40 - label_x - if text { 30 } else { 0 }) as f64,
+    );
+    let y_half = 0.55 * height;
+    let x_half = y_half * area_w / area_h;
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(20);
+    if text {
+        builder
+            .caption(caption, (FAMILY, 20))
+            .x_label_area_size(label_x)
+            .y_label_area_size(label_y);
+    } else {
+        builder
+            .x_label_area_size(label_x)
+            .y_label_area_size(label_y);
+    }
+    let mut chart = builder.build_cartesian_2d(x_mid - x_half..x_mid + x_half, -y_half..y_half)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh();
+    if text {
+        mesh.x_desc("x / R (flow)")
+            .y_desc("y / R (gradient)")
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17));
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+    mesh.draw()?;
+    for y in [-0.5 * height, 0.5 * height] {
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(x_mid - x_half, y), (x_mid + x_half, y)],
+            ShapeStyle::from(&BLACK).stroke_width(3),
+        )))?;
+    }
+    chart.draw_series(segments.iter().map(|[a, b]| {
+        PathElement::new(
+            vec![(a[0], a[1]), (b[0], b[1])],
+            ShapeStyle::from(&BLUE).stroke_width(3),
+        )
+    }))?;
+    root.present()?;
     Ok(())
 }
 

@@ -717,9 +717,21 @@ impl Driver {
         Ok(())
     }
 
-    /// Redraws the plots; a failure is reported, not fatal.
+    /// Redraws the plots and the particle's section; a failure is reported,
+    /// not fatal.
     fn plots(&self) {
         if let Err(e) = plots::write_plots(&self.dir, &self.rows) {
+            self.progress.note(&format!("warning: {e}"));
+        }
+        let surface = softbead::analysis::shape::particle_surface(&self.sim.state.mesh);
+        let z_c = softbead::analysis::shape::shape_metrics(&surface).centroid[2];
+        let section = softbead::analysis::shape::cross_section(&surface, z_c);
+        let caption = format!(
+            "Particle section in the shear plane z = z_c, strain {:.2}",
+            self.strain()
+        );
+        let height = self.sim.params.height();
+        if let Err(e) = plots::write_shape(&self.dir, &section, height, &caption) {
             self.progress.note(&format!("warning: {e}"));
         }
     }

@@ -142,9 +142,67 @@ pub fn particle_surface(mesh: &QuadraticMesh) -> Vec<[Point; 6]> {
         .collect()
 }
 
+/// Sub-divisions per edge of a six-node triangle in [`cross_section`].
+const SECTION_SUBDIVISIONS: usize = 4;
+
+/// The curve where the plane `z = z0` cuts the surface of six-node `triangles`,
+/// as segments in `(x, y)`: each triangle's quadratic map is sampled on a
+/// regular sub-grid of [`SECTION_SUBDIVISIONS`]² flat sub-triangles, and each
+/// sub-triangle whose vertices lie on both sides of the plane contributes the
+/// segment between its two edge crossings (linear interpolation of `z − z0`).
+/// The curve is the section to `O((h/4)²)`; for pictures, not measurements.
+pub fn cross_section(triangles: &[[Point; 6]], z0: f64) -> Vec<[[f64; 2]; 2]> {
+    let n = SECTION_SUBDIVISIONS;
+    let map = |x: &[Point; 6], i: usize, j: usize| -> Point {
+        let (v, _, _) = p2_triangle(i as f64 / n as f64, j as f64 / n as f64);
+        std::array::from_fn(|k| (0..6).map(|a| v[a] * x[a][k]).sum())
+    };
+    let mut segments = Vec::new();
+    for x in triangles {
+        for i in 0..n {
+            for j in 0..n - i {
+                let mut subs = vec![[map(x, i, j), map(x, i + 1, j), map(x, i, j + 1)]];
+                if i + j + 1 < n {
+                    subs.push([map(x, i + 1, j), map(x, i + 1, j + 1), map(x, i, j + 1)]);
+                }
+                for t in subs {
+                    let crossings: Vec<[f64; 2]> = (0..3)
+                        .filter_map(|e| {
+                            let (p, q) = (t[e], t[(e + 1) % 3]);
+                            let (dp, dq) = (p[2] - z0, q[2] - z0);
+                            ((dp < 0.0) != (dq < 0.0)).then(|| {
+                                let w = dp / (dp - dq);
+                                [p[0] + w * (q[0] - p[0]), p[1] + w * (q[1] - p[1])]
+                            })
+                        })
+                        .collect();
+                    if let [a, b] = crossings[..] {
+                        segments.push([a, b]);
+                    }
+                }
+            }
+        }
+    }
+    segments
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cross_section_of_a_sphere_is_its_great_circle() {
+        let section = cross_section(&sphere_triangles(3), 0.1);
+        assert!(section.len() > 50);
+        // Points at radius sqrt(1 − 0.1²), to the sampling error.
+        let r = (1.0f64 - 0.01).sqrt();
+        for p in section.iter().flatten() {
+            assert!(
+                ((p[0] * p[0] + p[1] * p[1]).sqrt() - r).abs() < 5e-3,
+                "{p:?}"
+            );
+        }
+    }
 
     /// A six-node triangulation of the unit sphere (subdivided octahedron), nodes on the sphere.
     fn sphere_triangles(levels: usize) -> Vec<[Point; 6]> {
