@@ -723,8 +723,11 @@ impl Driver {
         if let Err(e) = plots::write_plots(&self.dir, &self.rows) {
             self.progress.note(&format!("warning: {e}"));
         }
-        let surface = softbead::analysis::shape::particle_surface(&self.sim.state.mesh);
-        let z_c = softbead::analysis::shape::shape_metrics(&surface).centroid[2];
+        let surface = self.sim.surface_triangles();
+        let z_c = self.rows.last().map_or_else(
+            || softbead::analysis::shape::shape_metrics(&surface).centroid[2],
+            |r| r.centroid[2],
+        );
         let section = softbead::analysis::shape::cross_section(&surface, z_c);
         let caption = format!(
             "Particle section in the shear plane z = z_c, strain {:.2}",

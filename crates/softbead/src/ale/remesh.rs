@@ -2,7 +2,7 @@
 //!
 //! The ALE motion distorts the cells; when their quality falls below a threshold
 //! ([`needs_remesh`]), or the particle surface has an edge grown too long or too
-//! curved ([`surface_needs_remesh`]), the box is meshed again around the particle
+//! curved ([`super::surface_remesh::needs_remesh`]), the box is meshed again around the particle
 //! surface as it is now:
 //!
 //! 1. the curved (P2) surface triangulation is improved on the surface itself
@@ -377,13 +377,6 @@ fn spanning_cell_centroids(mesh: &QuadraticMesh, np: usize, h: f64) -> Vec<Point
 
 /// Smallest distance between embedded vertices, relative to the particle size.
 const EMBEDDED_SPACING: f64 = 0.6;
-/// Why the particle surface of `mesh` asks for a remesh at target size `h`, if it
-/// does ([`CurvedSurface::needs_remesh`]: an edge grown too long or too curved).
-pub fn surface_needs_remesh(mesh: &QuadraticMesh, h: f64) -> Option<String> {
-    let faces = interface_faces(&mesh.linear);
-    curved_surface(mesh, &faces).needs_remesh(h)
-}
-
 /// A new mesh, and what was done to the particle surface on the way.
 #[derive(Clone, Debug)]
 pub struct Remeshed {

@@ -260,6 +260,37 @@ fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
     t.into_iter().find(|&v| v != a && v != b).unwrap_or(t[0])
 }
 
+/// Whether an edge from `pa` to `pb` with node `node` exceeds the split
+/// thresholds scaled by `factor`: longer than `factor·`[`SPLIT_LENGTH`]`·h`, or
+/// longer than [`BULGE_MIN_LENGTH`]`·h` with its node off the chord's middle by
+/// more than `factor·`[`SPLIT_BULGE`] of the chord. Collapses and moves may not
+/// create an edge beyond [`COLLAPSE_MARGIN`] of them, flips none beyond them, so
+/// that the next split pass does not undo them.
+fn exceeds_split_thresholds(h: f64, pa: Point, pb: Point, node: Point, factor: f64) -> bool {
+    let l = norm(sub(pb, pa));
+    l > factor * SPLIT_LENGTH * h
+        || (l > BULGE_MIN_LENGTH * h
+            && norm(sub(node, lerp3(pa, pb, 0.5))) / l > factor * SPLIT_BULGE)
+}
+
+/// Why the six-node `triangles` need [`CurvedSurface::remesh`] with target size
+/// `h`, if they do: an edge that exceeds the split thresholds by
+/// [`TRIGGER_FACTOR`] (so that a freshly remeshed surface does not ask again at
+/// once; collapses alone never ask for a remesh).
+pub fn needs_remesh(triangles: &[[Point; 6]], h: f64) -> Option<String> {
+    triangles.iter().find_map(|x| {
+        [(0, 1, 3), (1, 2, 4), (2, 0, 5)]
+            .iter()
+            .find_map(|&(a, b, e)| {
+                exceeds_split_thresholds(h, x[a], x[b], x[e], TRIGGER_FACTOR).then(|| {
+                    let l = norm(sub(x[b], x[a]));
+                    let bulge = norm(sub(x[e], lerp3(x[a], x[b], 0.5))) / l;
+                    format!("surface edge of length {l:.3} (target {h}) with bulge {bulge:.3}")
+                })
+            })
+    })
+}
+
 impl CurvedSurface {
     /// The surface of vertices `points` and outward `triangles`, with
     /// `edge_points[t]` the nodes of triangle `t`'s edges (0,1), (1,2), (2,0).
@@ -310,47 +341,16 @@ impl CurvedSurface {
         norm(sub(self.points[b as usize], self.points[a as usize]))
     }
 
-    /// Distance of edge `(a, b)`'s node from its chord's middle, relative to the chord.
-    fn bulge(&self, a: u32, b: u32) -> f64 {
-        let (pa, pb) = (self.points[a as usize], self.points[b as usize]);
-        let mid = lerp3(pa, pb, 0.5);
-        norm(sub(self.edge_nodes[&key(a, b)], mid)) / norm(sub(pb, pa))
-    }
-
-    /// Whether an edge from `pa` to `pb` with node `node` stays within the split
-    /// thresholds scaled by `margin` (what collapses and moves, with
-    /// [`COLLAPSE_MARGIN`], and flips, with 1, may create, so that the next split
-    /// pass does not undo them).
-    fn acceptable_edge(h: f64, pa: Point, pb: Point, node: Point, margin: f64) -> bool {
-        let l = norm(sub(pb, pa));
-        let bulge = norm(sub(node, lerp3(pa, pb, 0.5))) / l;
-        l <= margin * SPLIT_LENGTH * h
-            && (l <= BULGE_MIN_LENGTH * h || bulge <= margin * SPLIT_BULGE)
-    }
-
     /// Whether edge `(a, b)` is to be split, with the thresholds scaled by `factor`.
     fn wants_split(&self, h: f64, a: u32, b: u32, factor: f64) -> bool {
-        let l = self.length(a, b);
-        l > factor * SPLIT_LENGTH * h
-            || (l > BULGE_MIN_LENGTH * h && self.bulge(a, b) > factor * SPLIT_BULGE)
+        let (pa, pb) = (self.points[a as usize], self.points[b as usize]);
+        exceeds_split_thresholds(h, pa, pb, self.edge_nodes[&key(a, b)], factor)
     }
 
-    /// Why the surface needs [`Self::remesh`] with target size `h`, if it does:
-    /// an edge that exceeds the split thresholds by [`TRIGGER_FACTOR`] (so that a
-    /// freshly remeshed surface does not ask again at once; collapses alone never
-    /// ask for a remesh).
+    /// Why the surface needs [`Self::remesh`] with target size `h`, if it does
+    /// (see [`needs_remesh`]).
     pub fn needs_remesh(&self, h: f64) -> Option<String> {
-        let mut edges: Vec<[u32; 2]> = self.edge_nodes.keys().copied().collect();
-        edges.sort_unstable();
-        edges.into_iter().find_map(|[a, b]| {
-            self.wants_split(h, a, b, TRIGGER_FACTOR).then(|| {
-                format!(
-                    "surface edge of length {:.3} (target {h}) with bulge {:.3}",
-                    self.length(a, b),
-                    self.bulge(a, b)
-                )
-            })
-        })
+        needs_remesh(&self.six_node(), h)
     }
 
     /// Point of edge `(a, b)`'s quadratic curve at `s` (0 at `a`, 1 at `b`).
@@ -506,7 +506,10 @@ impl CurvedSurface {
             } else {
                 (b, a, &nb, &na)
             };
-            if let Some(()) = self.try_collapse(h, &adj, keep, gone, n_keep, n_gone, reference) {
+            if self
+                .try_collapse(h, &adj, keep, gone, n_keep, n_gone, reference)
+                .is_some()
+            {
                 for v in n_keep.iter().chain(n_gone).chain([&keep, &gone]) {
                     locked[*v as usize] = true;
                 }
@@ -572,7 +575,7 @@ impl CurvedSurface {
             }
             let pw = self.points[w as usize];
             let node = reference.closest_point(lerp3(pk, pw, 0.5));
-            if !Self::acceptable_edge(h, pk, pw, node, COLLAPSE_MARGIN) {
+            if exceeds_split_thresholds(h, pk, pw, node, COLLAPSE_MARGIN) {
                 return None;
             }
             new_edges.push((key(keep, w), node));
@@ -625,7 +628,7 @@ impl CurvedSurface {
             // A flip may make an edge up to the split thresholds (not beyond, or
             // the next split pass would undo it).
             let node = reference.closest_point(lerp3(pc, pd, 0.5));
-            if !Self::acceptable_edge(h, pc, pd, node, 1.0) {
+            if exceeds_split_thresholds(h, pc, pd, node, 1.0) {
                 continue;
             }
             self.triangles[t1] = [a, d, c];
@@ -703,8 +706,8 @@ impl CurvedSurface {
             let acceptable = ring.iter().zip(&nodes).all(|(&w, &node)| {
                 let pw = self.points[w as usize];
                 // An edge already beyond the thresholds may stay so.
-                Self::acceptable_edge(h, target, pw, node, COLLAPSE_MARGIN)
-                    || !Self::acceptable_edge(
+                !exceeds_split_thresholds(h, target, pw, node, COLLAPSE_MARGIN)
+                    || exceeds_split_thresholds(
                         h,
                         p,
                         pw,

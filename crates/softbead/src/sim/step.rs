@@ -323,16 +323,19 @@ impl Simulation {
         &self.data.particle
     }
 
-    /// Shape metrics of the current particle surface.
-    pub fn shape(&self) -> ShapeMetrics {
+    /// The current particle surface as six-node triangles, outward oriented.
+    pub fn surface_triangles(&self) -> Vec<[Point; 6]> {
         let mesh = &self.state.mesh;
-        let triangles: Vec<_> = self
-            .data
+        self.data
             .interface
             .iter()
             .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
-            .collect();
-        shape_metrics(&triangles)
+            .collect()
+    }
+
+    /// Shape metrics of the current particle surface.
+    pub fn shape(&self) -> ShapeMetrics {
+        shape_metrics(&self.surface_triangles())
     }
 
     /// The matrix P1 space of the current mesh (a viscoelastic liquid only).
@@ -634,16 +637,16 @@ impl Simulation {
     /// fresh mesh that starts near the threshold is not rebuilt within a few steps.
     /// The mesh is also rebuilt when the particle surface has an edge grown too
     /// long or too curved for the target size
-    /// ([`crate::ale::remesh::surface_needs_remesh`]).
+    /// ([`crate::ale::surface_remesh::needs_remesh`]).
     pub fn remesh_if_needed(&mut self) -> Result<bool, SimulationError> {
         let q = self.params.remesh_quality;
         let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
-        let cells_need = crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q);
-        let surface_need = crate::ale::remesh::surface_needs_remesh(
-            &self.state.mesh,
-            self.params.mesh.at_particle,
-        );
-        if cells_need.is_none() && surface_need.is_none() {
+        let cells_need =
+            crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q).is_some();
+        let h = self.params.mesh.at_particle;
+        if !cells_need
+            && crate::ale::surface_remesh::needs_remesh(&self.surface_triangles(), h).is_none()
+        {
             return Ok(false);
         }
         self.remesh()?;
