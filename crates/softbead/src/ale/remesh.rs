@@ -18,9 +18,12 @@
 //!    moved away first ([`super::untangle`]); only if that fails are the surface
 //!    edges there straightened, within a volume budget, and the volume restored by
 //!    a normal shift of the surface;
-//! 5. a mesh that still fails because thin parts of the particle (the tips of a
-//!    strongly deformed one) are filled with bad cells spanning four surface
-//!    vertices is made once more with a vertex embedded in each such cell.
+//! 5. a mesh with bad particle cells spanning four surface vertices (flat slivers
+//!    under two nearly cocircular surface triangles, which a Delaunay mesher makes
+//!    under a convex surface where no interior vertex is near, or cells filling a
+//!    thin tip) is made once more with a vertex embedded below each such cell's
+//!    surface faces; the second mesh is kept if the first failed or if it is
+//!    better (larger smallest radius ratio or `det J` ratio).
 //!
 //! The fields follow by [`super::transfer`].
 //!
@@ -209,24 +212,32 @@ pub fn remesh(
     let mut curved = curved_surface(old, &old_faces);
     let surface_report = curved.remesh(sizes.at_particle);
     let surface = curved.flat();
-    // A first mesh whose thin particle tips are filled with bad cells spanning
-    // four surface vertices is made again with a vertex embedded in each.
-    let (mesh, repair_volume_change) =
-        match volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &[]) {
-            Ok(built) => built,
-            Err((e, inside)) if !inside.is_empty() => {
-                volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, &inside).map_err(
-                    |(e2, _)| {
-                        if matches!(e2, RemeshError::Mesher(_)) {
-                            e
-                        } else {
-                            e2
-                        }
-                    },
-                )?
+    // A first mesh with bad cells spanning four surface vertices (flat slivers
+    // under a convex surface, the thin tips of a strongly deformed particle) is
+    // made again with a vertex embedded below each; the second is kept if it
+    // fails less or is better.
+    let worst = |m: &QuadraticMesh| {
+        let h = mesh_health(m);
+        h.min_radius_ratio.min(h.min_relative_det_j)
+    };
+    let build =
+        |inside: &[Point]| volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, inside);
+    let (mesh, repair_volume_change) = match build(&[]) {
+        Ok((mesh, change, inside)) if inside.is_empty() => (mesh, change),
+        Ok((mesh, change, inside)) => match build(&inside) {
+            Ok((better, better_change, _)) if worst(&better) > worst(&mesh) => {
+                (better, better_change)
             }
-            Err((e, _)) => return Err(e),
-        };
+            _ => (mesh, change),
+        },
+        Err((e, inside)) if !inside.is_empty() => match build(&inside) {
+            Ok((mesh, change, _)) => (mesh, change),
+            // The first error tells more than a mesher's refusal of the points.
+            Err((RemeshError::Mesher(_), _)) => return Err(e),
+            Err((e2, _)) => return Err(e2),
+        },
+        Err((e, _)) => return Err(e),
+    };
     Ok(Remeshed {
         mesh,
         surface: surface_report,
@@ -241,9 +252,9 @@ const SPANNING_CELL_QUALITY: f64 = 0.2;
 
 /// Meshes the box around `surface` (the flat triangulation of `curved`), with
 /// `inside` embedded in the particle, and builds the P2 geometry with `curved`'s
-/// edge nodes on the surface; untangles and repairs it (module docs). On failure,
-/// also returns the centroids of the particle cells that span four surface
-/// vertices and are bad (the points to embed on a second try).
+/// edge nodes on the surface; untangles and repairs it (module docs). With the
+/// mesh or the error, returns the [`embedded_points`] for its bad cells that span
+/// four surface vertices (the points to embed on a second try; empty if none).
 #[allow(clippy::too_many_arguments)]
 fn volume_mesh(
     old: &QuadraticMesh,
@@ -253,7 +264,7 @@ fn volume_mesh(
     sizes: &MeshSizes,
     min_quality: f64,
     inside: &[Point],
-) -> Result<(QuadraticMesh, f64), (RemeshError, Vec<Point>)> {
+) -> Result<(QuadraticMesh, f64, Vec<Point>), (RemeshError, Vec<Point>)> {
     let no_hint = |e: RemeshError| (e, Vec::new());
     let lin = mesher
         .mesh_with_points(&old.linear.domain, surface, sizes, inside)
@@ -308,7 +319,21 @@ fn volume_mesh(
     let repaired_volume = volume(&mesh);
     let relative_change = (repaired_volume / kept_volume - 1.0).abs();
     let failed = |e: RemeshError, mesh: &QuadraticMesh| {
-        Err((e, spanning_cell_centroids(mesh, np, sizes.at_particle)))
+        if super::trace_remesh() {
+            let h = mesh_health(mesh);
+            for c in [h.worst_cell, h.worst_curved_cell].into_iter().flatten() {
+                let points = mesh.linear.cell_points(c);
+                let on_surface = mesh.linear.cells[c].iter().filter(|&&v| (v as usize) < np);
+                eprintln!(
+                    "remesh trace: refused mesh: {e}; cell {c} ({:?}, {} surface vertices, \
+                     radius ratio {:.4}) at {points:?}",
+                    mesh.linear.cell_subdomain[c],
+                    on_surface.count(),
+                    cell_quality(points).radius_ratio,
+                );
+            }
+        }
+        Err((e, embedded_points(mesh, surface, sizes.at_particle)))
     };
     if relative_change > MAX_REPAIR_VOLUME_CHANGE {
         let e = RemeshError::RepairChangesVolume {
@@ -344,16 +369,77 @@ fn volume_mesh(
             return failed(e, &mesh);
         }
     }
-    Ok((mesh, relative_change))
+    let inside = embedded_points(&mesh, surface, sizes.at_particle);
+    Ok((mesh, relative_change, inside))
 }
 
-/// Centroids of the particle cells whose four vertices are all surface vertices
-/// (the first `np`) and that are bad: straight radius ratio below
-/// [`SPANNING_CELL_QUALITY`], or curved `det J` ratio below [`UNTANGLE_TARGET`].
-/// Of neighbouring ones only the first is kept: no two are closer than
+/// Points to embed in the particle on a second try of the volume mesh: one for
+/// each bad particle cell whose four vertices are all surface vertices (the first
+/// `np`): straight radius ratio below [`SPANNING_CELL_QUALITY`], or curved `det J`
+/// ratio below [`UNTANGLE_TARGET`]. Such a cell is mostly a flat sliver under two
+/// nearly cocircular surface triangles (a Delaunay mesher fills the space under a
+/// convex surface with it when no interior vertex is near); its centroid lies
+/// almost on the surface and would only make flat cells again. The point is
+/// therefore put below the cell's surface faces, along the inward normal `−n̂`,
+/// at depth `d = min(½ l̄, ½ t*)`: `l̄` the cell's mean edge length (the apex of
+/// good cells on those faces), `t*` the distance along the ray to the opposite
+/// side of the particle (so that in a thin tip the point stays inside, halfway).
+/// A cell with no surface face (one spanning a thin tip) gets its centroid.
+/// Of neighbouring points only the first is kept: no two are closer than
 /// [`EMBEDDED_SPACING`] times `h` (close embedded vertices make slivers).
-fn spanning_cell_centroids(mesh: &QuadraticMesh, np: usize, h: f64) -> Vec<Point> {
+fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<Point> {
+    use crate::mesh::{cross, norm, sub};
+    let add = |a: Point, b: Point| -> Point { std::array::from_fn(|k| a[k] + b[k]) };
+    let scale = |a: Point, f: f64| -> Point { a.map(|x| x * f) };
+    let np = surface.num_points();
     let samples = JacobianSamples::new();
+    let sorted = |mut t: [u32; 3]| {
+        t.sort_unstable();
+        t
+    };
+    let triangle_of: HashMap<[u32; 3], usize> = surface
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| (sorted(t), i))
+        .collect();
+    let area_normal = |t: [u32; 3]| {
+        let [a, b, c] = t.map(|v| surface.points[v as usize]);
+        cross(sub(b, a), sub(c, a))
+    };
+    let embedded_point = |c: usize| -> Point {
+        let cell = mesh.linear.cells[c];
+        let points = mesh.linear.cell_points(c);
+        let centre = centroid(&mesh.linear, c);
+        let own: Vec<usize> = TET_FACES
+            .iter()
+            .filter_map(|f| triangle_of.get(&sorted(f.map(|i| cell[i]))).copied())
+            .collect();
+        let normal = own
+            .iter()
+            .fold([0.0; 3], |n, &t| add(n, area_normal(surface.triangles[t])));
+        let length = norm(normal);
+        if own.is_empty() || length == 0.0 {
+            return centre;
+        }
+        let inward = scale(normal, -1.0 / length);
+        let mean_edge = TET_EDGES
+            .iter()
+            .map(|[a, b]| norm(sub(points[*a], points[*b])))
+            .sum::<f64>()
+            / TET_EDGES.len() as f64;
+        let across = surface
+            .triangles
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !own.contains(i))
+            .filter_map(|(_, &t)| {
+                ray_triangle(centre, inward, t.map(|v| surface.points[v as usize]))
+            })
+            .fold(f64::INFINITY, f64::min);
+        let depth = (0.5 * mean_edge).min(0.5 * across);
+        add(centre, scale(inward, depth))
+    };
     let candidates: Vec<Point> = (0..mesh.num_cells())
         .filter(|&c| {
             mesh.linear.cell_subdomain[c] == Subdomain::Particle
@@ -361,7 +447,7 @@ fn spanning_cell_centroids(mesh: &QuadraticMesh, np: usize, h: f64) -> Vec<Point
                 && (cell_quality(mesh.linear.cell_points(c)).radius_ratio < SPANNING_CELL_QUALITY
                     || samples.relative_det_j(&mesh.cell_geometry(c)) < UNTANGLE_TARGET)
         })
-        .map(|c| centroid(&mesh.linear, c))
+        .map(embedded_point)
         .collect();
     let mut kept: Vec<Point> = Vec::new();
     for p in candidates {
@@ -373,6 +459,24 @@ fn spanning_cell_centroids(mesh: &QuadraticMesh, np: usize, h: f64) -> Vec<Point
         }
     }
     kept
+}
+
+/// Distance `t > 0` along the ray `origin + t·direction` to the triangle `x`
+/// (Möller–Trumbore), if it hits it.
+fn ray_triangle(origin: Point, direction: Point, x: [Point; 3]) -> Option<f64> {
+    use crate::mesh::{cross, dot, sub};
+    let (e1, e2) = (sub(x[1], x[0]), sub(x[2], x[0]));
+    let p = cross(direction, e2);
+    let det = dot(e1, p);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let s = sub(origin, x[0]);
+    let u = dot(s, p) / det;
+    let q = cross(s, e1);
+    let v = dot(direction, q) / det;
+    let t = dot(e2, q) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t)
 }
 
 /// Smallest distance between embedded vertices, relative to the particle size.

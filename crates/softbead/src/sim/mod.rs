@@ -165,4 +165,9 @@ pub struct State {
     pub initial_volume: f64,
     /// Vertex positions at the last remesh (the mesh-motion operator's geometry).
     pub reference_vertices: Vec<Point>,
+    /// Smallest `det J / mean det J` of the curved cells at the last remesh (the
+    /// remesh trigger's hysteresis; `None` in checkpoints written before it was
+    /// kept, which then use `mesh.remesh_quality` alone).
+    #[serde(default)]
+    pub fresh_relative_det_j: Option<f64>,
 }

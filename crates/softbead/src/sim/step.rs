@@ -261,8 +261,11 @@ impl Simulation {
             num_remeshes: 0,
             initial_volume,
             reference_vertices: mesh_vertices,
+            fresh_relative_det_j: None,
         };
         let mut sim = Self::from_state(params, state)?;
+        sim.state.fresh_relative_det_j =
+            Some(crate::ale::remesh::mesh_health(&sim.state.mesh).min_relative_det_j);
         let n = sim.data.particle.num_dofs();
         sim.state.left_cauchy_green = vec![SYM_IDENTITY; n];
         sim.state.velocity_gradient = vec![[[0.0; 3]; 3]; n];
@@ -635,19 +638,36 @@ impl Simulation {
     /// straight cells the trigger is the smaller of `remesh_quality` and
     /// [`REMESH_HYSTERESIS`] times the mesh's radius ratio when it was made: a
     /// fresh mesh that starts near the threshold is not rebuilt within a few steps.
-    /// The mesh is also rebuilt when the particle surface has an edge grown too
+    /// The curved cells' `det J / mean det J` has the same hysteresis on its value
+    /// at the last remesh (a fresh mesh against a strongly curved surface may start
+    /// at 0.05–0.15, the floor of the fold repair; without it such a mesh was
+    /// rebuilt at every step). The mesh is also rebuilt when the particle surface has an edge grown too
     /// long or too curved for the target size
     /// ([`crate::ale::surface_remesh::needs_remesh`]).
     pub fn remesh_if_needed(&mut self) -> Result<bool, SimulationError> {
         let q = self.params.remesh_quality;
         let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
-        let cells_need =
-            crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, q).is_some();
-        let h = self.params.mesh.at_particle;
-        if !cells_need
-            && crate::ale::surface_remesh::needs_remesh(&self.surface_triangles(), h).is_none()
-        {
+        let det_j_trigger = self
+            .state
+            .fresh_relative_det_j
+            .map_or(q, |fresh| q.min(REMESH_HYSTERESIS * fresh));
+        let cells =
+            crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, det_j_trigger);
+        let surface = if cells.is_some() {
+            None
+        } else {
+            let h = self.params.mesh.at_particle;
+            crate::ale::surface_remesh::needs_remesh(&self.surface_triangles(), h)
+        };
+        if cells.is_none() && surface.is_none() {
             return Ok(false);
+        }
+        if crate::ale::trace_remesh() {
+            eprintln!(
+                "remesh trace: step {}: cells {cells:?} (triggers: radius ratio \
+                 {ratio_trigger:.4}, det J ratio {det_j_trigger:.4}), surface {surface:?}",
+                self.state.step
+            );
         }
         self.remesh()?;
         Ok(true)
@@ -722,6 +742,8 @@ impl Simulation {
                 plan.apply(&g_flat)?.iter().map(unflatten).collect();
         }
         self.state.reference_vertices = new_mesh.linear.vertices.clone();
+        self.state.fresh_relative_det_j =
+            Some(crate::ale::remesh::mesh_health(&new_mesh).min_relative_det_j);
         self.state.mesh = new_mesh;
         self.state.num_remeshes += 1;
         self.data = MeshData::new(
