@@ -108,6 +108,20 @@ pub fn write_shape(
         .map_err(|e| format!("cannot write {}: {e}", target.display()))
 }
 
+/// [`write_shape`] of the section of the particle surface `surface` (six-node
+/// triangles) by the shear plane `z = z_c`, captioned with `strain`.
+pub fn write_particle_section(
+    dir: &Path,
+    surface: &[[softbead::mesh::Point; 6]],
+    z_c: f64,
+    height: f64,
+    strain: f64,
+) -> Result<(), String> {
+    let section = softbead::analysis::shape::cross_section(surface, z_c);
+    let caption = format!("Particle section in the shear plane z = z_c, strain {strain:.2}");
+    write_shape(dir, &section, height, &caption)
+}
+
 /// The file of [`write_shape`].
 pub const SHAPE_FILE: &str = "shape.png";
 

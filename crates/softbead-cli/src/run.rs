@@ -728,13 +728,10 @@ impl Driver {
             || softbead::analysis::shape::shape_metrics(&surface).centroid[2],
             |r| r.centroid[2],
         );
-        let section = softbead::analysis::shape::cross_section(&surface, z_c);
-        let caption = format!(
-            "Particle section in the shear plane z = z_c, strain {:.2}",
-            self.strain()
-        );
         let height = self.sim.params.height();
-        if let Err(e) = plots::write_shape(&self.dir, &section, height, &caption) {
+        if let Err(e) =
+            plots::write_particle_section(&self.dir, &surface, z_c, height, self.strain())
+        {
             self.progress.note(&format!("warning: {e}"));
         }
     }

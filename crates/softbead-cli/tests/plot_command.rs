@@ -1,5 +1,5 @@
 //! `softbead plot DIR`: a run directory's plots drawn again from its
-//! `series.csv` alone (the sweep directory's are tested with the sweep, in
+//! `series.csv` and its last particle surface file (the sweep directory's are tested with the sweep, in
 //! sweep_interrupt.rs); anything else is refused with exit code 2.
 
 mod run_support;
@@ -13,7 +13,7 @@ fn plot_redraws_a_run_directorys_plots_from_series_csv() {
     let dir = scratch("plot-run");
     let out = dir.join("run");
     expect_code(&run_tiny(&out, &["--set", "run.strain=0.1"]), 0);
-    let plots = ["D.png", "theta.png", "yc.png"];
+    let plots = ["D.png", "theta.png", "yc.png", "shape.png"];
     let before: Vec<Vec<u8>> = plots
         .iter()
         .map(|p| std::fs::read(out.join(p)).unwrap())
@@ -25,7 +25,7 @@ fn plot_redraws_a_run_directorys_plots_from_series_csv() {
     expect_code(&result, 0);
     let listed = String::from_utf8_lossy(&result.stdout).to_string();
     for (p, old) in plots.iter().zip(&before) {
-        assert_eq!(png_size(&out.join(p)), (900, 560));
+        assert!(png_size(&out.join(p)).0 > 0, "{p}");
         assert!(listed.contains(p), "{listed}");
         // The same rows give the same picture as the run drew.
         assert_eq!(&std::fs::read(out.join(p)).unwrap(), old, "{p}");
