@@ -434,21 +434,30 @@ fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<P
             .enumerate()
             .filter(|(i, _)| !own.contains(i))
             .filter_map(|(_, &t)| {
-                ray_triangle(centre, inward, t.map(|v| surface.points[v as usize]))
+                crate::mesh::ray_triangle(centre, inward, t.map(|v| surface.points[v as usize]))
             })
             .fold(f64::INFINITY, f64::min);
         let depth = (0.5 * mean_edge).min(0.5 * across);
         add(centre, scale(inward, depth))
     };
-    let candidates: Vec<Point> = (0..mesh.num_cells())
+    // The worst cells first, so that thinning never drops a sliver's point for
+    // that of a merely curved neighbour.
+    let mut candidates: Vec<(f64, usize)> = (0..mesh.num_cells())
         .filter(|&c| {
             mesh.linear.cell_subdomain[c] == Subdomain::Particle
                 && mesh.linear.cells[c].iter().all(|&v| (v as usize) < np)
-                && (cell_quality(mesh.linear.cell_points(c)).radius_ratio < SPANNING_CELL_QUALITY
-                    || samples.relative_det_j(&mesh.cell_geometry(c)) < UNTANGLE_TARGET)
         })
-        .map(embedded_point)
+        .filter_map(|c| {
+            let ratio = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
+            let det_j = samples.relative_det_j(&mesh.cell_geometry(c));
+            let bad = ratio < SPANNING_CELL_QUALITY || det_j < UNTANGLE_TARGET;
+            // Scaled so that each measure is 1 at its threshold.
+            let badness = (ratio / SPANNING_CELL_QUALITY).min(det_j / UNTANGLE_TARGET);
+            bad.then_some((badness, c))
+        })
         .collect();
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let candidates: Vec<Point> = candidates.into_iter().map(|(_, c)| embedded_point(c)).collect();
     let mut kept: Vec<Point> = Vec::new();
     for p in candidates {
         if kept
@@ -459,24 +468,6 @@ fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<P
         }
     }
     kept
-}
-
-/// Distance `t > 0` along the ray `origin + t·direction` to the triangle `x`
-/// (Möller–Trumbore), if it hits it.
-fn ray_triangle(origin: Point, direction: Point, x: [Point; 3]) -> Option<f64> {
-    use crate::mesh::{cross, dot, sub};
-    let (e1, e2) = (sub(x[1], x[0]), sub(x[2], x[0]));
-    let p = cross(direction, e2);
-    let det = dot(e1, p);
-    if det.abs() < 1e-300 {
-        return None;
-    }
-    let s = sub(origin, x[0]);
-    let u = dot(s, p) / det;
-    let q = cross(s, e1);
-    let v = dot(direction, q) / det;
-    let t = dot(e2, q) / det;
-    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t)
 }
 
 /// Smallest distance between embedded vertices, relative to the particle size.

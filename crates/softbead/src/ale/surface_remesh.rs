@@ -220,6 +220,111 @@ impl ReferenceSurface {
     }
 }
 
+/// The target edge length over the surface: `h`, and less where the particle is
+/// thin. At each vertex the thickness `t` is the distance along the inward
+/// vertex normal to the opposite side (a ray cast through the flat triangles);
+/// the local size is `clamp(t, `[`MIN_SIZE_FRACTION`]` h, h)`, graded so that it
+/// grows by at most [`SIZE_GRADING`] per unit distance. So the flattened tips of
+/// a strongly deformed particle get surface edges about as long as they are
+/// thick, and the cells the volume mesher puts across them are not slivers of four
+/// surface vertices. A query point takes the size of the nearest vertex (of the
+/// surface as it was when the field was made).
+struct SizeField {
+    h: f64,
+    vertices: Vec<Point>,
+    sizes: Vec<f64>,
+    grid: Option<BinGrid>,
+}
+
+/// Smallest local size, relative to `h`.
+pub const MIN_SIZE_FRACTION: f64 = 0.4;
+/// Largest growth of the local size per unit distance.
+pub const SIZE_GRADING: f64 = 0.5;
+
+impl SizeField {
+    /// The field of the surface `s` for target size `h`.
+    fn new(s: &CurvedSurface, h: f64) -> Self {
+        let live: Vec<[u32; 3]> = s.triangles.iter().copied().filter(|t| t[0] != u32::MAX).collect();
+        let mut normals = vec![[0.0; 3]; s.points.len()];
+        for t in &live {
+            let n = cross(
+                sub(s.points[t[1] as usize], s.points[t[0] as usize]),
+                sub(s.points[t[2] as usize], s.points[t[0] as usize]),
+            );
+            for &v in t {
+                let m = &mut normals[v as usize];
+                *m = [m[0] + n[0], m[1] + n[1], m[2] + n[2]];
+            }
+        }
+        let thickness: Vec<f64> = (0..s.points.len())
+            .map(|v| {
+                let n = normals[v];
+                let l = norm(n);
+                if l == 0.0 {
+                    return h;
+                }
+                let inward = [-n[0] / l, -n[1] / l, -n[2] / l];
+                live.iter()
+                    .filter(|t| !t.contains(&(v as u32)))
+                    .filter_map(|t| {
+                        crate::mesh::ray_triangle(
+                            s.points[v],
+                            inward,
+                            t.map(|w| s.points[w as usize]),
+                        )
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        let raw: Vec<f64> = thickness
+            .iter()
+            .map(|&t| t.clamp(MIN_SIZE_FRACTION * h, h))
+            .collect();
+        let thin: Vec<usize> = (0..raw.len()).filter(|&v| raw[v] < h).collect();
+        let sizes: Vec<f64> = s
+            .points
+            .iter()
+            .enumerate()
+            .map(|(v, &p)| {
+                thin.iter()
+                    .map(|&w| raw[w] + SIZE_GRADING * norm(sub(p, s.points[w])))
+                    .fold(raw[v], f64::min)
+            })
+            .collect();
+        let grid = (!thin.is_empty()).then(|| {
+            let boxes: Vec<(Point, Point)> = s
+                .points
+                .iter()
+                .map(|p| (p.map(|x| x - h), p.map(|x| x + h)))
+                .collect();
+            BinGrid::new(&boxes)
+        });
+        SizeField {
+            h,
+            vertices: s.points.clone(),
+            sizes,
+            grid,
+        }
+    }
+
+    /// The target size at `p`.
+    fn at(&self, p: Point) -> f64 {
+        let Some(grid) = &self.grid else {
+            return self.h;
+        };
+        grid.candidates(p)
+            .iter()
+            .map(|&v| (norm(sub(p, self.vertices[v as usize])), self.sizes[v as usize]))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(self.h, |(_, size)| size)
+    }
+
+    /// [`exceeds_split_thresholds`] with the size at the edge's middle.
+    fn exceeds(&self, pa: Point, pb: Point, node: Point, factor: f64) -> bool {
+        exceeds_split_thresholds(self.at(lerp3(pa, pb, 0.5)), pa, pb, node, factor)
+    }
+}
+
 /// Directed edge → triangle, and vertex → triangles.
 struct Adjacency {
     owner: HashMap<(u32, u32), usize>,
@@ -342,9 +447,9 @@ impl CurvedSurface {
     }
 
     /// Whether edge `(a, b)` is to be split, with the thresholds scaled by `factor`.
-    fn wants_split(&self, h: f64, a: u32, b: u32, factor: f64) -> bool {
+    fn wants_split(&self, size: &SizeField, a: u32, b: u32, factor: f64) -> bool {
         let (pa, pb) = (self.points[a as usize], self.points[b as usize]);
-        exceeds_split_thresholds(h, pa, pb, self.edge_nodes[&key(a, b)], factor)
+        size.exceeds(pa, pb, self.edge_nodes[&key(a, b)], factor)
     }
 
     /// Why the surface needs [`Self::remesh`] with target size `h`, if it does
@@ -384,13 +489,14 @@ impl CurvedSurface {
         let mut report = SurfaceRemeshReport::default();
         let before = self.six_node();
         let volume_before = enclosed_volume(&before);
+        let size = SizeField::new(self, h);
         let reference = ReferenceSurface::new(before, h);
         let mut touched: HashSet<u32> = HashSet::new();
         for _ in 0..PASSES {
-            let splits = self.split_pass(h, &mut touched);
-            let collapses = self.collapse_pass(h, &reference, &mut touched);
-            let flips = self.flip_pass(h, &reference, &mut touched);
-            let moves = self.smooth_pass(h, &reference, &touched);
+            let splits = self.split_pass(&size, &mut touched);
+            let collapses = self.collapse_pass(&size, &reference, &mut touched);
+            let flips = self.flip_pass(&size, &reference, &mut touched);
+            let moves = self.smooth_pass(&size, &reference, &touched);
             report.splits += splits;
             report.collapses += collapses;
             report.flips += flips;
@@ -400,7 +506,7 @@ impl CurvedSurface {
             }
         }
         // End Delaunay: smoothing may have left a pair to flip.
-        report.flips += self.flip_pass(h, &reference, &mut touched);
+        report.flips += self.flip_pass(&size, &reference, &mut touched);
         if !report.changed() {
             return report;
         }
@@ -419,12 +525,12 @@ impl CurvedSurface {
 
     /// Splits the edges that [`Self::wants_split`], longest first, at most one per
     /// triangle.
-    fn split_pass(&mut self, h: f64, touched: &mut HashSet<u32>) -> usize {
+    fn split_pass(&mut self, size: &SizeField, touched: &mut HashSet<u32>) -> usize {
         let adj = Adjacency::new(self);
         let mut candidates: Vec<(f64, u32, u32)> = adj
             .owner
             .keys()
-            .filter(|(a, b)| a < b && self.wants_split(h, *a, *b, 1.0))
+            .filter(|(a, b)| a < b && self.wants_split(size, *a, *b, 1.0))
             .map(|&(a, b)| (self.length(a, b), a, b))
             .collect();
         candidates.sort_by(|x, y| y.0.total_cmp(&x.0).then((x.1, x.2).cmp(&(y.1, y.2))));
@@ -480,7 +586,7 @@ impl CurvedSurface {
     /// the checks of the module docs, one per neighbourhood per pass.
     fn collapse_pass(
         &mut self,
-        h: f64,
+        size: &SizeField,
         reference: &ReferenceSurface,
         touched: &mut HashSet<u32>,
     ) -> usize {
@@ -490,7 +596,10 @@ impl CurvedSurface {
             .keys()
             .filter(|(a, b)| a < b)
             .map(|&(a, b)| (self.length(a, b), a, b))
-            .filter(|(l, _, _)| *l < COLLAPSE_LENGTH * h)
+            .filter(|(l, a, b)| {
+                let mid = lerp3(self.points[*a as usize], self.points[*b as usize], 0.5);
+                *l < COLLAPSE_LENGTH * size.at(mid)
+            })
             .collect();
         candidates.sort_by(|x, y| x.0.total_cmp(&y.0).then((x.1, x.2).cmp(&(y.1, y.2))));
         let mut locked = vec![false; self.points.len()];
@@ -507,7 +616,7 @@ impl CurvedSurface {
                 (b, a, &nb, &na)
             };
             if self
-                .try_collapse(h, &adj, keep, gone, n_keep, n_gone, reference)
+                .try_collapse(size, &adj, keep, gone, n_keep, n_gone, reference)
                 .is_some()
             {
                 for v in n_keep.iter().chain(n_gone).chain([&keep, &gone]) {
@@ -524,7 +633,7 @@ impl CurvedSurface {
     #[allow(clippy::too_many_arguments)]
     fn try_collapse(
         &mut self,
-        h: f64,
+        size: &SizeField,
         adj: &Adjacency,
         keep: u32,
         gone: u32,
@@ -575,7 +684,7 @@ impl CurvedSurface {
             }
             let pw = self.points[w as usize];
             let node = reference.closest_point(lerp3(pk, pw, 0.5));
-            if exceeds_split_thresholds(h, pk, pw, node, COLLAPSE_MARGIN) {
+            if size.exceeds(pk, pw, node, COLLAPSE_MARGIN) {
                 return None;
             }
             new_edges.push((key(keep, w), node));
@@ -595,7 +704,7 @@ impl CurvedSurface {
     /// Flips edges to the Delaunay criterion (module docs), until none is left.
     fn flip_pass(
         &mut self,
-        h: f64,
+        size: &SizeField,
         reference: &ReferenceSurface,
         touched: &mut HashSet<u32>,
     ) -> usize {
@@ -628,7 +737,7 @@ impl CurvedSurface {
             // A flip may make an edge up to the split thresholds (not beyond, or
             // the next split pass would undo it).
             let node = reference.closest_point(lerp3(pc, pd, 0.5));
-            if exceeds_split_thresholds(h, pc, pd, node, 1.0) {
+            if size.exceeds(pc, pd, node, 1.0) {
                 continue;
             }
             self.triangles[t1] = [a, d, c];
@@ -661,7 +770,7 @@ impl CurvedSurface {
     /// the reference surface; the nodes of its edges follow.
     fn smooth_pass(
         &mut self,
-        h: f64,
+        size: &SizeField,
         reference: &ReferenceSurface,
         touched: &HashSet<u32>,
     ) -> usize {
@@ -706,14 +815,8 @@ impl CurvedSurface {
             let acceptable = ring.iter().zip(&nodes).all(|(&w, &node)| {
                 let pw = self.points[w as usize];
                 // An edge already beyond the thresholds may stay so.
-                !exceeds_split_thresholds(h, target, pw, node, COLLAPSE_MARGIN)
-                    || exceeds_split_thresholds(
-                        h,
-                        p,
-                        pw,
-                        self.edge_nodes[&key(v, w)],
-                        COLLAPSE_MARGIN,
-                    )
+                !size.exceeds(target, pw, node, COLLAPSE_MARGIN)
+                    || size.exceeds(p, pw, self.edge_nodes[&key(v, w)], COLLAPSE_MARGIN)
             });
             if !acceptable {
                 continue;

@@ -333,3 +333,20 @@ pub fn cross(a: Point, b: Point) -> Point {
 pub fn norm(a: Point) -> f64 {
     dot(a, a).sqrt()
 }
+
+/// Distance `t > 0` along the ray `origin + t·direction` to the triangle `x`
+/// (Möller–Trumbore), if the ray hits it.
+pub fn ray_triangle(origin: Point, direction: Point, x: [Point; 3]) -> Option<f64> {
+    let (e1, e2) = (sub(x[1], x[0]), sub(x[2], x[0]));
+    let p = cross(direction, e2);
+    let det = dot(e1, p);
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    let s = sub(origin, x[0]);
+    let u = dot(s, p) / det;
+    let q = cross(s, e1);
+    let v = dot(direction, q) / det;
+    let t = dot(e2, q) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t)
+}
