@@ -255,7 +255,7 @@ const SPANNING_CELL_QUALITY: f64 = 0.2;
 /// edge nodes on the surface; untangles and repairs it (module docs). With the
 /// mesh or the error, returns the [`embedded_points`] for its bad cells that span
 /// four surface vertices (the points to embed on a second try; empty if none).
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn volume_mesh(
     old: &QuadraticMesh,
     curved: &CurvedSurface,
@@ -457,7 +457,10 @@ fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<P
         })
         .collect();
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let candidates: Vec<Point> = candidates.into_iter().map(|(_, c)| embedded_point(c)).collect();
+    let candidates: Vec<Point> = candidates
+        .into_iter()
+        .map(|(_, c)| embedded_point(c))
+        .collect();
     let mut kept: Vec<Point> = Vec::new();
     for p in candidates {
         if kept

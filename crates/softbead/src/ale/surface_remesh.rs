@@ -244,7 +244,12 @@ pub const SIZE_GRADING: f64 = 0.5;
 impl SizeField {
     /// The field of the surface `s` for target size `h`.
     fn new(s: &CurvedSurface, h: f64) -> Self {
-        let live: Vec<[u32; 3]> = s.triangles.iter().copied().filter(|t| t[0] != u32::MAX).collect();
+        let live: Vec<[u32; 3]> = s
+            .triangles
+            .iter()
+            .copied()
+            .filter(|t| t[0] != u32::MAX)
+            .collect();
         let mut normals = vec![[0.0; 3]; s.points.len()];
         for t in &live {
             let n = cross(
@@ -314,7 +319,12 @@ impl SizeField {
         };
         grid.candidates(p)
             .iter()
-            .map(|&v| (norm(sub(p, self.vertices[v as usize])), self.sizes[v as usize]))
+            .map(|&v| {
+                (
+                    norm(sub(p, self.vertices[v as usize])),
+                    self.sizes[v as usize],
+                )
+            })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(self.h, |(_, size)| size)
     }
