@@ -4,7 +4,9 @@
 //! `B(0) = I`, and the extra stress is `τ = G_p (B − I)`. In a frame moving with the
 //! mesh, `∂B/∂t + (u − u_m)·∇B = L B + B Lᵀ` with `L = (∇u)ᵀ`, `Lᵢⱼ = ∂uᵢ/∂xⱼ`.
 //! The time step splits this into transport along `u − u_m` (see
-//! [`crate::fem::transport`]) and the local stretch `Ḃ = L B + B Lᵀ`, integrated
+//! [`crate::fem::transport`]; the simulation transports `ln B`, which the
+//! advection carries like `B` itself, so that a non-monotone transport step cannot
+//! make `B = e^(ln B)` indefinite) and the local stretch `Ḃ = L B + B Lᵀ`, integrated
 //! over a step with constant `L` by `B ← F B Fᵀ`, `F = cay(Δt L) ≈ exp(Δt L)`.
 //! The congruence keeps `B` symmetric positive definite, and for a homogeneous
 //! simple shear (nilpotent `L`) it is exact: `B = I + γ(e_x e_yᵀ + e_y e_xᵀ) + γ² e_x e_xᵀ`,

@@ -22,6 +22,7 @@ use crate::mesh::surface::SurfaceMesh;
 use crate::mesh::{BoxDomain, Point, QuadraticMesh, Subdomain};
 use crate::physics::giesekus::log_conformation_step;
 use crate::physics::particle::{upper_convected_stretch, NeoHookean};
+use crate::physics::spectral::{sym_exp, sym_log};
 use crate::physics::tensor::{sym_min_eigenvalue, Mat3, Sym3, SYM_IDENTITY};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -539,13 +540,18 @@ impl Simulation {
             }
             w
         };
+        // The particle's B is transported as ln B (SUPG is not monotone: near a
+        // thin, strongly stretched tip, transporting B itself can undershoot to a
+        // tensor that is not positive definite; e^(ln B) always is, and the
+        // stretch's congruence keeps it so).
         let new_b: Vec<Sym3> = match &mut data.particle_operators {
             Some(ops) => {
-                let transported = ops.transport.step(particle, mesh, dt, b, relative)?;
+                let log_b: Vec<Sym3> = b.par_iter().map(sym_log).collect();
+                let transported = ops.transport.step(particle, mesh, dt, &log_b, relative)?;
                 transported
-                    .iter()
+                    .par_iter()
                     .zip(&new_g)
-                    .map(|(bb, gg)| upper_convected_stretch(bb, gg, dt))
+                    .map(|(x, gg)| upper_convected_stretch(&sym_exp(x), gg, dt))
                     .collect()
             }
             None => Vec::new(),
