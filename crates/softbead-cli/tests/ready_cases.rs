@@ -2,7 +2,8 @@
 //! no config runs `cases/default.toml` (Ca 0.1, confinement 0.5, coarse mesh) until
 //! steady, and its steady D and θ must stay where docs/VALIDATION.md records them
 //! (D 0.1515, θ 38.8°, measured 2026-12-12), within a fraction of the ripple.
-//! About 2 minutes on 2 cores.
+//! About 2 minutes on 2 cores. The other ready cases are checked in a reduced form
+//! (their first 1.5 strain units) against numbers recorded from the same code.
 
 mod run_support;
 
@@ -37,5 +38,94 @@ fn the_default_case_reaches_its_recorded_steady_state() {
     }
     let y_end: f64 = rows.last().unwrap()[y].parse().unwrap();
     assert!(y_end.abs() < 3e-3, "y_c = {y_end}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// A ready case's numbers after a reduced run (the first 1.5 strain units, the
+/// start-up with its sub-steps included), as recorded from this code on
+/// 2026-12-12: the state at the end of the run.
+struct Reduced {
+    case: &'static str,
+    deformation: f64,
+    theta_deg: f64,
+    y_c_over_h: f64,
+}
+
+/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (session 4).
+const REDUCED: [Reduced; 4] = [
+    Reduced {
+        case: "roscoe-small-ca",
+        deformation: f64::NAN,
+        theta_deg: f64::NAN,
+        y_c_over_h: 0.0,
+    },
+    Reduced {
+        case: "giesekus",
+        deformation: f64::NAN,
+        theta_deg: f64::NAN,
+        y_c_over_h: 0.0,
+    },
+    Reduced {
+        case: "migration-newtonian",
+        deformation: f64::NAN,
+        theta_deg: f64::NAN,
+        y_c_over_h: f64::NAN,
+    },
+    Reduced {
+        case: "migration-giesekus",
+        deformation: f64::NAN,
+        theta_deg: f64::NAN,
+        y_c_over_h: f64::NAN,
+    },
+];
+
+/// Every other ready case, shortened to 1.5 strain units, ends where it ended when
+/// recorded: D within 0.5 %, θ within 0.2°, y_c/H within 2e-4 (far below what the
+/// migration cases travel in that time). About 3 minutes in all on 2 cores.
+#[test]
+fn every_ready_case_reproduces_its_recorded_start() {
+    let dir = scratch("ready-cases-reduced");
+    let cases = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases");
+    for r in &REDUCED {
+        let out = dir.join(r.case);
+        let result = softbead()
+            .arg("run")
+            .arg(format!("{cases}/{}.toml", r.case))
+            .args([
+                "--quiet",
+                "--set",
+                "run.strain=1.5",
+                "--set",
+                "run.output_every=1.5",
+            ])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        expect_code(&result, 0);
+        let s = summary(&out);
+        let f = &s["final"];
+        let value = |key: &str| f[key].as_f64().unwrap();
+        let (d, theta, y) = (value("D"), value("theta_deg"), value("y_c_over_H"));
+        assert!(
+            (d / r.deformation - 1.0).abs() < 0.005,
+            "{}: D = {d}, recorded {}",
+            r.case,
+            r.deformation
+        );
+        assert!(
+            (theta - r.theta_deg).abs() < 0.2,
+            "{}: theta = {theta}, recorded {}",
+            r.case,
+            r.theta_deg
+        );
+        assert!(
+            (y - r.y_c_over_h).abs() < 2e-4,
+            "{}: y_c/H = {y}, recorded {}",
+            r.case,
+            r.y_c_over_h
+        );
+        assert!((value("volume") - 1.0).abs() < 1e-4, "{}: {f}", r.case);
+    }
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -4,7 +4,11 @@
 //! - **direct**: faer's supernodal `LDLᵀ` with prescribed pivot signs and
 //!   iterative refinement ([`crate::la::direct`]); the symbolic analysis is kept
 //!   for as long as the sparsity pattern lives, so a new matrix on the same mesh
-//!   costs one numeric factorisation;
+//!   costs one numeric factorisation; between factorisations the new matrices are
+//!   solved by FGMRES from the last solution, preconditioned with the old factors
+//!   (`M = L D Lᵀ` of a nearby matrix: `M⁻¹A = I + E` with `E` small, so GMRES
+//!   needs fewer applications of `M⁻¹` than the stationary refinement
+//!   `x ← x + M⁻¹(b − Ax)`, whose error falls only by `ρ(E)` per step);
 //! - **iterative**: preconditioned MINRES (see [`crate::la::krylov`]) for systems
 //!   too large to factorise.
 //!
@@ -14,9 +18,9 @@ use super::stokes::StokesSpace;
 use super::stokes_preconditioner::assemble_preconditioner_matrices;
 use crate::la::amg::{Amg, AmgParams};
 use crate::la::direct::{DirectError, SymmetricDirectSolver};
-use crate::la::krylov::{minres, SolverControl};
+use crate::la::krylov::{fgmres, minres, SolverControl};
 use crate::la::ops::{BlockDiagonal, ChebyshevJacobi};
-use crate::la::CsrMatrix;
+use crate::la::{CsrMatrix, LinearOperator};
 use crate::mesh::QuadraticMesh;
 use std::sync::Arc;
 use std::time::Instant;
@@ -84,8 +88,9 @@ pub struct StokesSolveStats {
 ///
 /// The direct path keeps its factorisation between solves: a new matrix of the
 /// same pattern (the next time step on a slightly moved mesh) is first solved by
-/// iterative refinement preconditioned with the old factors, and refactorised
-/// only when that does not converge within [`StokesSolver::max_reuse_iterations`].
+/// FGMRES preconditioned with the old factors (from the given `x`), and
+/// refactorised only when that does not converge within
+/// [`StokesSolver::max_reuse_iterations`].
 pub struct StokesSolver {
     kind: StokesSolverKind,
     direct: Option<SymmetricDirectSolver>,
@@ -93,7 +98,7 @@ pub struct StokesSolver {
     factorised: bool,
     /// Relative residual requested.
     pub tolerance: f64,
-    /// Refinement steps allowed with an old factorisation before refactorising.
+    /// FGMRES iterations allowed with an old factorisation before refactorising.
     pub max_reuse_iterations: usize,
     /// Numeric factorisations so far.
     pub num_factorisations: usize,
@@ -204,14 +209,23 @@ impl StokesSolver {
         let solver = self.direct.as_mut().expect("analysed above");
         if self.factorised && !refactorise {
             let t = Instant::now();
-            solver.tolerance = self.tolerance;
-            solver.max_refinements = self.max_reuse_iterations;
-            let reused = solver.solve_into(a, b, x);
+            let control = SolverControl {
+                rel_tol: self.tolerance,
+                abs_tol: 0.0,
+                max_iter: self.max_reuse_iterations,
+            };
+            let start = x.to_vec();
+            let precond = OldFactors(solver);
+            let reused = fgmres(a, &precond, b, x, &control, self.max_reuse_iterations, None);
             stats.solve_s = t.elapsed().as_secs_f64();
-            if let Ok(d) = reused {
-                stats.iterations = d.refinements;
-                stats.relative_residual = d.relative_residual;
-                return Ok(stats);
+            match reused {
+                Ok(s) => {
+                    stats.iterations = s.iterations;
+                    stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
+                    return Ok(stats);
+                }
+                // Refactorise, and solve from the same start.
+                Err(_) => x.copy_from_slice(&start),
             }
         }
         let t = Instant::now();
@@ -264,4 +278,24 @@ pub fn solve_stokes(
     let mut stats = solver.solve(space, &a, &b, &mut x, true)?;
     stats.setup_s += setup;
     Ok((space.unpack(&x, boundary), stats))
+}
+
+/// An old `LDLᵀ` factorisation as a preconditioner: `y = M⁻¹ x`.
+struct OldFactors<'a>(&'a SymmetricDirectSolver);
+
+impl LinearOperator for OldFactors<'_> {
+    fn nrows(&self) -> usize {
+        self.0.num_rows()
+    }
+
+    fn ncols(&self) -> usize {
+        self.0.num_rows()
+    }
+
+    fn apply_into(&self, x: &[f64], y: &mut [f64]) {
+        y.copy_from_slice(x);
+        self.0
+            .apply_factor_in_place(y)
+            .expect("only used once factorised");
+    }
 }

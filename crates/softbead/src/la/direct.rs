@@ -189,6 +189,11 @@ impl SymmetricDirectSolver {
         Ok(())
     }
 
+    /// Size of the (square) matrix.
+    pub fn num_rows(&self) -> usize {
+        self.pattern.nrows()
+    }
+
     /// Applies the factorisation once: `x = (LDLᵀ)⁻¹ b`, in place.
     pub fn apply_factor_in_place(&self, x: &mut [f64]) -> Result<(), DirectError> {
         if !self.factorised {
