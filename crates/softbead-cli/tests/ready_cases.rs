@@ -55,27 +55,27 @@ struct Reduced {
 const REDUCED: [Reduced; 4] = [
     Reduced {
         case: "roscoe-small-ca",
-        deformation: f64::NAN,
-        theta_deg: f64::NAN,
-        y_c_over_h: 0.0,
+        deformation: 0.0632457,
+        theta_deg: 42.7,
+        y_c_over_h: 4.02753e-09,
     },
     Reduced {
         case: "giesekus",
-        deformation: f64::NAN,
-        theta_deg: f64::NAN,
-        y_c_over_h: 0.0,
+        deformation: 0.117721,
+        theta_deg: 36.76,
+        y_c_over_h: 7.62596e-05,
     },
     Reduced {
         case: "migration-newtonian",
-        deformation: f64::NAN,
-        theta_deg: f64::NAN,
-        y_c_over_h: f64::NAN,
+        deformation: 0.305191,
+        theta_deg: 33.52,
+        y_c_over_h: 0.14113,
     },
     Reduced {
         case: "migration-giesekus",
-        deformation: f64::NAN,
-        theta_deg: f64::NAN,
-        y_c_over_h: f64::NAN,
+        deformation: 0.128542,
+        theta_deg: 36.61,
+        y_c_over_h: 0.14499,
     },
 ];
 

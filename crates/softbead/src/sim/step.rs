@@ -762,6 +762,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// Smallest radius ratio of the straight cells when the mesh was made.
+    pub(super) fn fresh_radius_ratio(&self) -> f64 {
+        self.data.fresh_radius_ratio
+    }
+
     /// Velocity at every geometry node (from the last step; zero before it).
     pub fn node_velocity(&self) -> Vec<Point> {
         let n = self.state.mesh.num_nodes();
