@@ -460,25 +460,21 @@ impl Simulation {
         Ok(())
     }
 
-    /// No straight cell inverted or below the quality bar, no curved cell
-    /// folded. The bar is `min_quality`, or the remesh trigger if that is lower
-    /// (a fresh mesh accepted on the last remesh attempt, below `min_quality`,
-    /// is rebuilt only once it falls to [`super::step::REMESH_HYSTERESIS`] times
-    /// its own quality): the step remeshes before a cell falls below it, so such
-    /// a cell means something went wrong.
+    /// No straight cell inverted or below the quality floor
+    /// ([`Simulation::quality_floor`], the lowest quality a fresh mesh is ever
+    /// accepted with, and below which a failed remesh is not deferred), no curved
+    /// cell folded: the step remeshes before a cell falls below it, so such a cell
+    /// means something went wrong.
     fn check_cells(&self) -> Result<(), Cause> {
         let health = mesh_health(&self.state.mesh);
-        let bar = self
-            .params
-            .min_quality
-            .min(super::step::REMESH_HYSTERESIS * self.fresh_radius_ratio());
+        let bar = self.quality_floor();
         if health.min_radius_ratio < bar || health.min_radius_ratio.is_nan() {
             let what = if health.min_radius_ratio <= 0.0 {
                 "inverted".to_string()
             } else {
                 format!(
-                    "degenerate (radius ratio {:.3e} < {bar:.3e}, the smaller of \
-                     mesh.min_quality = {} and the remesh trigger)",
+                    "degenerate (radius ratio {:.3e} < {bar:.3e}, the quality floor \
+                     below mesh.min_quality = {})",
                     health.min_radius_ratio, self.params.min_quality
                 )
             };

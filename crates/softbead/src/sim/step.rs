@@ -263,6 +263,7 @@ impl Simulation {
             initial_volume,
             reference_vertices: mesh_vertices,
             fresh_relative_det_j: None,
+            deferred_remeshes: 0,
         };
         let mut sim = Self::from_state(params, state)?;
         sim.state.fresh_relative_det_j =
@@ -675,8 +676,38 @@ impl Simulation {
                 self.state.step
             );
         }
-        self.remesh()?;
-        Ok(true)
+        match self.remesh() {
+            Ok(()) => Ok(true),
+            // Every attempt failed, but the moving mesh is still usable: keep it
+            // for this step and try again after the next (the surface will have
+            // moved a little, and the mesher makes another triangulation).
+            Err(SimulationError::Remesh(e)) if e.is_retryable() && self.mesh_still_usable() => {
+                self.state.deferred_remeshes += 1;
+                if crate::ale::trace_remesh() {
+                    eprintln!(
+                        "remesh trace: step {}: remesh deferred ({e}); the current mesh is \
+                         still above the floor",
+                        self.state.step
+                    );
+                }
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The lowest radius ratio ever accepted: that of a fresh mesh on the last
+    /// remesh attempt, [`REMESH_ATTEMPTS`]' last quality factor times
+    /// `min_quality`.
+    pub fn quality_floor(&self) -> f64 {
+        REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * self.params.min_quality
+    }
+
+    /// Whether the current mesh may be kept when a remesh fails: no straight
+    /// cell below [`Self::quality_floor`], no curved cell folded.
+    fn mesh_still_usable(&self) -> bool {
+        let health = crate::ale::remesh::mesh_health(&self.state.mesh);
+        health.min_radius_ratio >= self.quality_floor() && health.min_relative_det_j > 0.0
     }
 
     /// Rebuilds the mesh around the current particle surface (kept exactly) and
@@ -760,11 +791,6 @@ impl Simulation {
         self.fields = None;
         self.times.remesh += t.elapsed().as_secs_f64();
         Ok(())
-    }
-
-    /// Smallest radius ratio of the straight cells when the mesh was made.
-    pub(super) fn fresh_radius_ratio(&self) -> f64 {
-        self.data.fresh_radius_ratio
     }
 
     /// Velocity at every geometry node (from the last step; zero before it).
