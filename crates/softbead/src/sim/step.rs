@@ -48,6 +48,13 @@ pub enum SimulationError {
     /// Field transfer onto a new mesh failed.
     #[error("field transfer failed: {0}")]
     Transfer(#[from] crate::ale::transfer::TransferError),
+    /// The mesh motion of the step would fold a curved cell or push a cell below
+    /// the quality floor (the step is then taken on a fresh mesh).
+    #[error("the mesh motion of this step would leave {what}")]
+    MeshWouldFold {
+        /// The worst cell after the motion.
+        what: String,
+    },
     /// A field became non-finite or lost positive definiteness.
     #[error("{what} at step {step} (strain {strain:.4})")]
     Breakdown {
@@ -388,14 +395,49 @@ impl Simulation {
             let n = STARTUP_SUBSTEPS;
             let mut last = None;
             for k in 0..n {
-                last = Some(self.advance(dt / f64::from(n), k == 0)?);
+                last = Some(self.advance_on_a_usable_mesh(dt / f64::from(n), k == 0)?);
             }
             last.expect("at least one sub-step")
         } else {
-            self.advance(dt, true)?
+            self.advance_on_a_usable_mesh(dt, true)?
         };
         self.state.step += 1;
         Ok(report)
+    }
+
+    /// [`Self::advance`], on a fresh mesh if the current one would fold during
+    /// the (sub-)step: at strongly curved tips a curved cell can go from a good
+    /// `det J` ratio to a folded one within a single step, faster than the
+    /// end-of-step trigger can see coming. If even the fresh mesh would fold, the
+    /// step fails as a breakdown (a smaller step moves the mesh less).
+    fn advance_on_a_usable_mesh(
+        &mut self,
+        dt: f64,
+        may_refactor: bool,
+    ) -> Result<StepReport, SimulationError> {
+        match self.advance(dt, may_refactor) {
+            Err(SimulationError::MeshWouldFold { what }) => {
+                if crate::ale::trace_remesh() {
+                    eprintln!(
+                        "remesh trace: step {}: remesh before the step: its motion would \
+                         leave {what}",
+                        self.state.step
+                    );
+                }
+                self.remesh()?;
+                let mut report = match self.advance(dt, may_refactor) {
+                    Err(SimulationError::MeshWouldFold { what }) => {
+                        return Err(self.breakdown(&format!(
+                            "the mesh motion would leave {what}, even on a fresh mesh"
+                        )))
+                    }
+                    r => r?,
+                };
+                report.remeshed = true;
+                Ok(report)
+            }
+            r => r,
+        }
     }
 
     /// One (sub-)step of length `dt`; the Stokes factorisation may be renewed
@@ -525,6 +567,28 @@ impl Simulation {
         let mesh_velocity =
             data.motion
                 .velocity(mesh, |n| u[node_dof[n as usize] as usize], mean_u, dt)?;
+        // The moved mesh must stay usable: no curved cell folded, no straight
+        // cell below the quality floor (nothing of the state has changed yet).
+        let mut moved = mesh.clone();
+        advance_mesh(&mut moved, &mesh_velocity, dt);
+        let health = crate::ale::remesh::mesh_health(&moved);
+        let floor = REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * p.min_quality;
+        if !(health.min_relative_det_j > 0.0) {
+            let what = format!(
+                "curved cell {} folded (det J ratio {:.3})",
+                health.worst_curved_cell.unwrap_or(0),
+                health.min_relative_det_j
+            );
+            return Err(SimulationError::MeshWouldFold { what });
+        }
+        if !(health.min_radius_ratio >= floor) {
+            let what = format!(
+                "cell {} at radius ratio {:.2e}, below the quality floor {floor:.2e}",
+                health.worst_cell.unwrap_or(0),
+                health.min_radius_ratio
+            );
+            return Err(SimulationError::MeshWouldFold { what });
+        }
         self.times.mesh_motion += t.elapsed().as_secs_f64();
 
         // 4. Transport along u − u_m, then the local stretch (particle) or the
@@ -571,9 +635,7 @@ impl Simulation {
         self.times.transport += t.elapsed().as_secs_f64();
 
         // 5. Move.
-        let t = Instant::now();
-        advance_mesh(&mut self.state.mesh, &mesh_velocity, dt);
-        self.times.mesh_motion += t.elapsed().as_secs_f64();
+        self.state.mesh = moved;
         self.state.left_cauchy_green = new_b;
         self.state.velocity_gradient = new_g;
         self.state.matrix_log_conformation = new_psi;
