@@ -573,7 +573,7 @@ impl Simulation {
         advance_mesh(&mut moved, &mesh_velocity, dt);
         let health = crate::ale::remesh::mesh_health(&moved);
         let floor = REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * p.min_quality;
-        if !(health.min_relative_det_j > 0.0) {
+        if health.min_relative_det_j.is_nan() || health.min_relative_det_j <= 0.0 {
             let what = format!(
                 "curved cell {} folded (det J ratio {:.3})",
                 health.worst_curved_cell.unwrap_or(0),
@@ -581,7 +581,7 @@ impl Simulation {
             );
             return Err(SimulationError::MeshWouldFold { what });
         }
-        if !(health.min_radius_ratio >= floor) {
+        if health.min_radius_ratio.is_nan() || health.min_radius_ratio < floor {
             let what = format!(
                 "cell {} at radius ratio {:.2e}, below the quality floor {floor:.2e}",
                 health.worst_cell.unwrap_or(0),
