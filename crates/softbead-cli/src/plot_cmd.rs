@@ -110,15 +110,12 @@ fn redraw_shape(dir: &std::path::Path, z_c: f64) -> Result<Option<PathBuf>, CliE
         }
         surface.push(triangle);
     }
-    let summary = dir.join(SUMMARY_FILE);
-    let height = std::fs::read_to_string(&summary)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    let height = crate::sweep::state::read_summary(dir)
         .and_then(|v| v["wall_separation_H"].as_f64())
         .ok_or_else(|| {
             CliError::Input(format!(
                 "{}: no wall_separation_H (needed to draw the walls in shape.png)",
-                summary.display()
+                dir.join(SUMMARY_FILE).display()
             ))
         })?;
     let strain = vtu.time().unwrap_or(f64::NAN);

@@ -8,6 +8,7 @@
 //! temporary name and renamed, so a viewer never sees half a picture.
 
 use crate::rundir::SeriesRow;
+use plotters::chart::MeshStyle;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -122,6 +123,24 @@ pub fn write_particle_section(
     write_shape(dir, &section, height, &caption)
 }
 
+/// The axes' tick labels and descriptions `x_desc`, `y_desc` in [`FAMILY`], or no
+/// tick labels at all when no font is available (`text` false).
+pub fn label_axes<X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &mut MeshStyle<'_, '_, X, Y, DB>,
+    x_desc: &str,
+    y_desc: &str,
+    text: bool,
+) {
+    if text {
+        mesh.x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style((FAMILY, 15))
+            .axis_desc_style((FAMILY, 17));
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+}
+
 /// The file of [`write_shape`].
 pub const SHAPE_FILE: &str = "shape.png";
 
@@ -159,14 +178,7 @@ fn draw_shape(
     let mut chart = builder.build_cartesian_2d(x_mid - x_half..x_mid + x_half, -y_half..y_half)?;
     let mut mesh = chart.configure_mesh();
     mesh.disable_mesh();
-    if text {
-        mesh.x_desc("x / R (flow)")
-            .y_desc("y / R (gradient)")
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17));
-    } else {
-        mesh.x_labels(0).y_labels(0);
-    }
+    label_axes(&mut mesh, "x / R (flow)", "y / R (gradient)", text);
     mesh.draw()?;
     for y in [-0.5 * height, 0.5 * height] {
         chart.draw_series(std::iter::once(PathElement::new(
@@ -232,14 +244,7 @@ fn draw(
     }
     let mut chart = builder.build_cartesian_2d(0.0..x_max, y_lo..y_hi)?;
     let mut mesh = chart.configure_mesh();
-    if text {
-        mesh.x_desc("strain")
-            .y_desc(plot.y_desc)
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17));
-    } else {
-        mesh.x_labels(0).y_labels(0);
-    }
+    label_axes(&mut mesh, "strain", plot.y_desc, text);
     mesh.draw()?;
     chart.draw_series(LineSeries::new(
         points.iter().copied(),

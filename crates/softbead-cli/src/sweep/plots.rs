@@ -10,7 +10,7 @@
 use super::record::{as_number, Record};
 use super::spec::value_token;
 use super::summary::CaseResult;
-use crate::plots::{have_font, padded, partial_name, FAMILY, HEIGHT, WIDTH};
+use crate::plots::{have_font, label_axes, padded, partial_name, FAMILY, HEIGHT, WIDTH};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -188,17 +188,10 @@ fn draw_against_param(
         }
     };
     let mut mesh = chart.configure_mesh();
-    if text {
-        mesh.x_desc(first_key)
-            .y_desc(y_desc)
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17));
-        if !numeric {
-            mesh.x_labels(labels.len() * 2 + 1)
-                .x_label_formatter(&categorical);
-        }
-    } else {
-        mesh.x_labels(0).y_labels(0);
+    label_axes(&mut mesh, first_key, y_desc, text);
+    if text && !numeric {
+        mesh.x_labels(labels.len() * 2 + 1)
+            .x_label_formatter(&categorical);
     }
     mesh.draw()?;
     for (i, (label, pts)) in curves.iter().enumerate() {
@@ -276,14 +269,7 @@ fn draw_trajectories(
     }
     let mut chart = builder.build_cartesian_2d(0.0..x_hi, y_lo..y_hi)?;
     let mut mesh = chart.configure_mesh();
-    if text {
-        mesh.x_desc("strain")
-            .y_desc("y_c / H")
-            .label_style((FAMILY, 15))
-            .axis_desc_style((FAMILY, 17));
-    } else {
-        mesh.x_labels(0).y_labels(0);
-    }
+    label_axes(&mut mesh, "strain", "y_c / H", text);
     mesh.draw()?;
     for (i, (label, pts)) in traces.iter().enumerate() {
         if pts.is_empty() {

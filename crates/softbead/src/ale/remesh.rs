@@ -393,6 +393,26 @@ fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<P
     let scale = |a: Point, f: f64| -> Point { a.map(|x| x * f) };
     let np = surface.num_points();
     let samples = JacobianSamples::new();
+    // The worst cells first, so that thinning never drops a sliver's point for
+    // that of a merely curved neighbour.
+    let mut candidates: Vec<(f64, usize)> = (0..mesh.num_cells())
+        .filter(|&c| {
+            mesh.linear.cell_subdomain[c] == Subdomain::Particle
+                && mesh.linear.cells[c].iter().all(|&v| (v as usize) < np)
+        })
+        .filter_map(|c| {
+            let ratio = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
+            let det_j = samples.relative_det_j(&mesh.cell_geometry(c));
+            let bad = ratio < SPANNING_CELL_QUALITY || det_j < UNTANGLE_TARGET;
+            // Scaled so that each measure is 1 at its threshold.
+            let badness = (ratio / SPANNING_CELL_QUALITY).min(det_j / UNTANGLE_TARGET);
+            bad.then_some((badness, c))
+        })
+        .collect();
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    if candidates.is_empty() {
+        return Vec::new();
+    }
     let sorted = |mut t: [u32; 3]| {
         t.sort_unstable();
         t
@@ -440,23 +460,6 @@ fn embedded_points(mesh: &QuadraticMesh, surface: &SurfaceMesh, h: f64) -> Vec<P
         let depth = (0.5 * mean_edge).min(0.5 * across);
         add(centre, scale(inward, depth))
     };
-    // The worst cells first, so that thinning never drops a sliver's point for
-    // that of a merely curved neighbour.
-    let mut candidates: Vec<(f64, usize)> = (0..mesh.num_cells())
-        .filter(|&c| {
-            mesh.linear.cell_subdomain[c] == Subdomain::Particle
-                && mesh.linear.cells[c].iter().all(|&v| (v as usize) < np)
-        })
-        .filter_map(|c| {
-            let ratio = cell_quality(mesh.linear.cell_points(c)).radius_ratio;
-            let det_j = samples.relative_det_j(&mesh.cell_geometry(c));
-            let bad = ratio < SPANNING_CELL_QUALITY || det_j < UNTANGLE_TARGET;
-            // Scaled so that each measure is 1 at its threshold.
-            let badness = (ratio / SPANNING_CELL_QUALITY).min(det_j / UNTANGLE_TARGET);
-            bad.then_some((badness, c))
-        })
-        .collect();
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let candidates: Vec<Point> = candidates
         .into_iter()
         .map(|(_, c)| embedded_point(c))
@@ -645,6 +648,15 @@ impl JacobianSamples {
     }
 }
 
+impl MeshHealth {
+    /// Whether the straight cells' smallest radius ratio is at least
+    /// `ratio_threshold` and the curved cells' smallest `det J` ratio at least
+    /// `det_j_threshold` (NaN meets neither).
+    pub fn meets(&self, ratio_threshold: f64, det_j_threshold: f64) -> bool {
+        self.min_radius_ratio >= ratio_threshold && self.min_relative_det_j >= det_j_threshold
+    }
+}
+
 /// The quality of `mesh` (module docs): straight cells' radius ratios and curved
 /// cells' relative Jacobian determinants.
 pub fn mesh_health(mesh: &QuadraticMesh) -> MeshHealth {
@@ -714,9 +726,7 @@ pub fn needs_remesh_with(
     det_j_threshold: f64,
 ) -> Option<MeshHealth> {
     let health = mesh_health(mesh);
-    let ok =
-        health.min_radius_ratio >= ratio_threshold && health.min_relative_det_j >= det_j_threshold;
-    (!ok).then_some(health)
+    (!health.meets(ratio_threshold, det_j_threshold)).then_some(health)
 }
 
 /// Smallest radius ratio of the straight cells with vertices at `vertices`

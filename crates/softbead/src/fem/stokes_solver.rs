@@ -214,18 +214,14 @@ impl StokesSolver {
                 abs_tol: 0.0,
                 max_iter: self.max_reuse_iterations,
             };
-            let start = x.to_vec();
             let precond = OldFactors(solver);
             let reused = fgmres(a, &precond, b, x, &control, self.max_reuse_iterations, None);
             stats.solve_s = t.elapsed().as_secs_f64();
-            match reused {
-                Ok(s) => {
-                    stats.iterations = s.iterations;
-                    stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
-                    return Ok(stats);
-                }
-                // Refactorise, and solve from the same start.
-                Err(_) => x.copy_from_slice(&start),
+            // Otherwise refactorise (the solve below starts afresh from M⁻¹b).
+            if let Ok(s) = reused {
+                stats.iterations = s.iterations;
+                stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
+                return Ok(stats);
             }
         }
         let t = Instant::now();

@@ -170,8 +170,4 @@ pub struct State {
     /// kept, which then use `mesh.remesh_quality` alone).
     #[serde(default)]
     pub fresh_relative_det_j: Option<f64>,
-    /// Remeshes that failed at every attempt while the mesh was still usable, so
-    /// that it was kept for one more step.
-    #[serde(default)]
-    pub deferred_remeshes: u64,
 }

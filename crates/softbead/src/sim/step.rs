@@ -3,6 +3,7 @@
 
 use super::{Liquid, Parameters, State};
 use crate::ale::motion::{advance_mesh, MeshMotion};
+use crate::ale::remesh::MeshHealth;
 use crate::analysis::shape::{shape_metrics, ShapeMetrics};
 use crate::fem::element::{p2_gradient, p2_value, P2_NODES};
 use crate::fem::functionals::volume;
@@ -270,7 +271,6 @@ impl Simulation {
             initial_volume,
             reference_vertices: mesh_vertices,
             fresh_relative_det_j: None,
-            deferred_remeshes: 0,
         };
         let mut sim = Self::from_state(params, state)?;
         sim.state.fresh_relative_det_j =
@@ -567,26 +567,11 @@ impl Simulation {
         let mesh_velocity =
             data.motion
                 .velocity(mesh, |n| u[node_dof[n as usize] as usize], mean_u, dt)?;
-        // The moved mesh must stay usable: no curved cell folded, no straight
-        // cell below the quality floor (nothing of the state has changed yet).
+        // The moved mesh must stay usable (nothing of the state has changed yet).
         let mut moved = mesh.clone();
         advance_mesh(&mut moved, &mesh_velocity, dt);
         let health = crate::ale::remesh::mesh_health(&moved);
-        let floor = REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * p.min_quality;
-        if health.min_relative_det_j.is_nan() || health.min_relative_det_j <= 0.0 {
-            let what = format!(
-                "curved cell {} folded (det J ratio {:.3})",
-                health.worst_curved_cell.unwrap_or(0),
-                health.min_relative_det_j
-            );
-            return Err(SimulationError::MeshWouldFold { what });
-        }
-        if health.min_radius_ratio.is_nan() || health.min_radius_ratio < floor {
-            let what = format!(
-                "cell {} at radius ratio {:.2e}, below the quality floor {floor:.2e}",
-                health.worst_cell.unwrap_or(0),
-                health.min_radius_ratio
-            );
+        if let Some(what) = unusable(&health, quality_floor(p)) {
             return Err(SimulationError::MeshWouldFold { what });
         }
         self.times.mesh_motion += t.elapsed().as_secs_f64();
@@ -663,7 +648,7 @@ impl Simulation {
         }
         let shape = self.shape();
         self.times.diagnostics += t.elapsed().as_secs_f64();
-        let remeshed = self.remesh_if_needed()?;
+        let remeshed = self.remesh_if_needed(&health)?;
         Ok(StepReport {
             shape,
             stokes,
@@ -713,15 +698,17 @@ impl Simulation {
     /// rebuilt at every step). The mesh is also rebuilt when the particle surface has an edge grown too
     /// long or too curved for the target size
     /// ([`crate::ale::surface_remesh::needs_remesh`]).
-    pub fn remesh_if_needed(&mut self) -> Result<bool, SimulationError> {
+    ///
+    /// `health` is the current mesh's ([`crate::ale::remesh::mesh_health`]), which
+    /// the step has already checked to be usable for the next one.
+    fn remesh_if_needed(&mut self, health: &MeshHealth) -> Result<bool, SimulationError> {
         let q = self.params.remesh_quality;
         let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
         let det_j_trigger = self
             .state
             .fresh_relative_det_j
             .map_or(q, |fresh| q.min(REMESH_HYSTERESIS * fresh));
-        let cells =
-            crate::ale::remesh::needs_remesh_with(&self.state.mesh, ratio_trigger, det_j_trigger);
+        let cells = (!health.meets(ratio_trigger, det_j_trigger)).then_some(health);
         let surface = if cells.is_some() {
             None
         } else {
@@ -740,11 +727,11 @@ impl Simulation {
         }
         match self.remesh() {
             Ok(()) => Ok(true),
-            // Every attempt failed, but the moving mesh is still usable: keep it
-            // for this step and try again after the next (the surface will have
-            // moved a little, and the mesher makes another triangulation).
-            Err(SimulationError::Remesh(e)) if e.is_retryable() && self.mesh_still_usable() => {
-                self.state.deferred_remeshes += 1;
+            // Every attempt failed, but the moving mesh is still usable (the step
+            // checked it): keep it for the next step and try again after it (the
+            // surface will have moved a little, and the mesher makes another
+            // triangulation).
+            Err(SimulationError::Remesh(e)) if e.is_retryable() => {
                 if crate::ale::trace_remesh() {
                     eprintln!(
                         "remesh trace: step {}: remesh deferred ({e}); the current mesh is \
@@ -758,18 +745,9 @@ impl Simulation {
         }
     }
 
-    /// The lowest radius ratio ever accepted: that of a fresh mesh on the last
-    /// remesh attempt, [`REMESH_ATTEMPTS`]' last quality factor times
-    /// `min_quality`.
+    /// [`quality_floor`] of this simulation's parameters.
     pub fn quality_floor(&self) -> f64 {
-        REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * self.params.min_quality
-    }
-
-    /// Whether the current mesh may be kept when a remesh fails: no straight
-    /// cell below [`Self::quality_floor`], no curved cell folded.
-    fn mesh_still_usable(&self) -> bool {
-        let health = crate::ale::remesh::mesh_health(&self.state.mesh);
-        health.min_radius_ratio >= self.quality_floor() && health.min_relative_det_j > 0.0
+        quality_floor(&self.params)
     }
 
     /// Rebuilds the mesh around the current particle surface (kept exactly) and
@@ -1018,4 +996,30 @@ fn subdomain_node_value<const N: usize>(
         let (va, vb) = (at(a)?, at(b)?);
         Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
     }
+}
+
+/// The lowest radius ratio ever accepted: that of a fresh mesh on the last remesh
+/// attempt, [`REMESH_ATTEMPTS`]' last quality factor times `min_quality`.
+pub fn quality_floor(params: &Parameters) -> f64 {
+    REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * params.min_quality
+}
+
+/// Why a mesh of health `health` may not be stepped on, if it may not: a curved
+/// cell folded, or a straight cell below the quality `floor`.
+fn unusable(health: &MeshHealth, floor: f64) -> Option<String> {
+    let (det_j, ratio) = (health.min_relative_det_j, health.min_radius_ratio);
+    if det_j.is_nan() || det_j <= 0.0 {
+        return Some(format!(
+            "curved cell {} folded (det J ratio {:.3})",
+            health.worst_curved_cell.unwrap_or(0),
+            det_j
+        ));
+    }
+    if ratio.is_nan() || ratio < floor {
+        return Some(format!(
+            "cell {} at radius ratio {ratio:.2e}, below the quality floor {floor:.2e}",
+            health.worst_cell.unwrap_or(0)
+        ));
+    }
+    None
 }
