@@ -192,12 +192,14 @@ fn a_killed_sweep_is_rerun_and_completes_with_summary_and_plots() {
 #[test]
 fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
     let dir = scratch("sweep-term");
+    // 200 steps a case: long enough that neither finishes before the signal
+    // on a loaded machine, where one case's start (meshing) may lag far behind.
     let sweep_file = write_file(
         &dir,
         "pair.toml",
         &format!(
             "{}[grid]\n\"particle.capillary\" = [0.05, 0.1]\n",
-            tiny_set(1.0)
+            tiny_set(10.0)
         ),
     );
     let out = dir.join("sweep");
@@ -225,7 +227,7 @@ fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
         assert_eq!(field(&header, row, "status"), "interrupted", "{name}");
         assert_eq!(status_of(&out.join(name)).as_deref(), Some("interrupted"));
         let steps: u64 = field(&header, row, "steps").parse().unwrap();
-        assert!((3..20).contains(&steps), "{name}: {steps} steps");
+        assert!((3..200).contains(&steps), "{name}: {steps} steps");
     }
     let rerun = sweep_command()
         .arg(&sweep_file)
@@ -237,7 +239,7 @@ fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
     let (header, rows) = summary_csv(&out);
     for row in &rows {
         assert_eq!(field(&header, row, "status"), "finished");
-        assert_eq!(field(&header, row, "steps"), "20");
+        assert_eq!(field(&header, row, "steps"), "200");
         assert_eq!(field(&header, row, "sessions"), "2");
     }
     std::fs::remove_dir_all(dir).unwrap();
