@@ -51,13 +51,19 @@ struct Reduced {
     y_c_over_h: f64,
 }
 
-/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (session 4).
-const REDUCED: [Reduced; 4] = [
+/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (sessions 4 and 5).
+const REDUCED: [Reduced; 5] = [
     Reduced {
         case: "roscoe-small-ca",
         deformation: 0.0632457,
         theta_deg: 42.7,
         y_c_over_h: 4.02753e-09,
+    },
+    Reduced {
+        case: "orientation-confined",
+        deformation: 0.348354,
+        theta_deg: 31.19,
+        y_c_over_h: 2.30138e-05,
     },
     Reduced {
         case: "giesekus",
@@ -81,7 +87,7 @@ const REDUCED: [Reduced; 4] = [
 
 /// Every other ready case, shortened to 1.5 strain units, ends where it ended when
 /// recorded: D within 0.5 %, θ within 0.2°, y_c/H within 2e-4 (far below what the
-/// migration cases travel in that time). About 3 minutes in all on 2 cores.
+/// migration cases travel in that time). About 4 minutes in all on 2 cores.
 #[test]
 fn every_ready_case_reproduces_its_recorded_start() {
     let dir = scratch("ready-cases-reduced");
@@ -128,4 +134,23 @@ fn every_ready_case_reproduces_its_recorded_start() {
         assert!((value("volume") - 1.0).abs() < 1e-4, "{}: {f}", r.case);
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// No ready case escapes the checks: every file in `cases/` other than the default
+/// (checked whole above) has its reduced form in [`REDUCED`].
+#[test]
+fn every_file_in_cases_has_a_reduced_check() {
+    let cases = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases");
+    let mut missing = Vec::new();
+    for entry in std::fs::read_dir(cases).unwrap() {
+        let path = entry.unwrap().path();
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        if path.extension().is_some_and(|e| e == "toml")
+            && stem != "default"
+            && !REDUCED.iter().any(|r| r.case == stem)
+        {
+            missing.push(stem);
+        }
+    }
+    assert!(missing.is_empty(), "cases without a reduced check: {missing:?}");
 }
