@@ -152,5 +152,8 @@ fn every_file_in_cases_has_a_reduced_check() {
             missing.push(stem);
         }
     }
-    assert!(missing.is_empty(), "cases without a reduced check: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "cases without a reduced check: {missing:?}"
+    );
 }
