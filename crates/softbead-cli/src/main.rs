@@ -13,6 +13,7 @@ mod memory;
 mod plot_cmd;
 mod plots;
 mod progress;
+mod remesh_rate;
 mod resources;
 mod run;
 mod rundir;

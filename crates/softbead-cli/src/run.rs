@@ -538,6 +538,8 @@ struct Driver {
     recoveries: Vec<Recovery>,
     /// The memory estimates and limit, for the summary.
     memory: serde_json::Value,
+    /// This session has warned of a busy remesh window.
+    remesh_warned: bool,
 }
 
 impl Driver {
@@ -583,6 +585,7 @@ impl Driver {
             policy,
             recoveries: book.recoveries,
             memory: serde_json::Value::Null,
+            remesh_warned: false,
         }
     }
 
@@ -636,6 +639,13 @@ impl Driver {
             self.series.push(&row)?;
             self.rows.push(row);
             self.samples.extend(samples(&[row]));
+            if !self.remesh_warned {
+                let size = self.config.mesh.size_particle;
+                if let Some(w) = crate::remesh_rate::latest_warning(&self.rows, size) {
+                    self.progress.note(&format!("warning: {w}"));
+                    self.remesh_warned = true;
+                }
+            }
             if self.steady.is_none() {
                 self.steady = self.steady_test.check(&self.samples).map(|v| (v, row));
                 if let Some((v, _)) = &self.steady {
@@ -848,6 +858,9 @@ impl Driver {
             "memory_estimate": self.memory,
             "dt_retries": self.recoveries.iter().filter(|r| r.action.contains("retried")).count(),
             "recoveries": self.recoveries,
+            "warnings": crate::remesh_rate::run_warning(&self.rows, self.config.mesh.size_particle)
+                .into_iter()
+                .collect::<Vec<_>>(),
             "checkpoint": {
                 "step": checkpoint_step,
                 "strain": checkpoint_step as f64 * self.sim.params.dt,
