@@ -44,8 +44,8 @@ fn warning(window: &[SeriesRow], size_particle: f64) -> Option<String> {
             "{count} remeshes in the {} steps to step {} (strain {:.2} to {:.2}): the particle \
              mesh (mesh.size_particle = {size_particle}) under-resolves the particle at this \
              deformation; each remesh interpolates the fields and costs about a step. A finer \
-             particle mesh remeshes far less (Ca 0.3, confinement 0.5: 9 remeshes in 364 steps \
-             at 0.25, one every 3 steps at 0.35; docs/VALIDATION.md)",
+             particle mesh remeshes less (Ca 0.3, confinement 0.5, to steady state: 34 \
+             remeshes in 361 steps at 0.35, 9 at 0.25, 5 at 0.2; docs/VALIDATION.md)",
             last.step - first.step,
             last.step,
             first.strain,
