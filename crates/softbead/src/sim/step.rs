@@ -143,8 +143,10 @@ const SURFACE_SLACK: f64 = 0.25;
 struct MeshData {
     /// Smallest radius ratio of the straight cells at the last remesh.
     fresh_radius_ratio: f64,
-    /// The last Stokes solution (initial guess of the next solve).
+    /// The last Stokes solution (with the one before, the initial guess of the next solve).
     last_solution: Option<Vec<f64>>,
+    /// The Stokes solution before the last, if both came after the last renewal of the solver.
+    previous_solution: Option<Vec<f64>>,
     periodic: PeriodicMap,
     interface: Vec<crate::mesh::TaggedFace>,
     stokes: StokesSpace,
@@ -523,10 +525,16 @@ impl Simulation {
         self.times.assembly += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let refactorise = may_refactor && self.state.step % p.refactor_every.max(1) == 0;
-        // Start from the previous step's solution, except where the solver is
-        // renewed (restarts begin there, so they repeat the same iterates).
-        let mut x = match (&data.last_solution, refactorise) {
-            (Some(prev), false) => prev.clone(),
+        // Start from the linear extrapolation of the last two steps' solutions
+        // (`2xⁿ − xⁿ⁻¹`: the flow changes smoothly from step to step, so it starts
+        // an order of Δt closer than `xⁿ`), from `xⁿ` alone on the step after a
+        // renewal, and from zero where the solver is renewed (restarts begin
+        // there, so they repeat the same iterates).
+        let mut x = match (&data.last_solution, &data.previous_solution, refactorise) {
+            (Some(last), Some(before), false) => {
+                last.iter().zip(before).map(|(a, b)| 2.0 * a - b).collect()
+            }
+            (Some(last), None, false) => last.clone(),
             _ => vec![0.0; rhs.len()],
         };
         if refactorise || data.solver.needs_preconditioner() {
@@ -539,6 +547,11 @@ impl Simulation {
         // Testing hook (sim::faults): no effect unless a fault plan is installed.
         super::faults::corrupt_stokes_solution(&mut x);
         let fields = data.stokes.unpack(&x, boundary);
+        data.previous_solution = if refactorise {
+            None
+        } else {
+            data.last_solution.take()
+        };
         data.last_solution = Some(x.clone());
         self.times.stokes_solve += t.elapsed().as_secs_f64();
         if !x.iter().all(|v| v.is_finite()) {
@@ -929,6 +942,7 @@ impl MeshData {
         Ok(MeshData {
             fresh_radius_ratio,
             last_solution: None,
+            previous_solution: None,
             periodic,
             interface,
             stokes,
