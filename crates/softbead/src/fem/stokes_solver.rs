@@ -240,6 +240,25 @@ impl StokesSolver {
     }
 }
 
+/// Initial guess of a time step's solve from the last two steps' solutions: the
+/// point `xⁿ + α (xⁿ − xⁿ⁻¹)` with the smallest residual `‖b − A x‖₂` (the norm the
+/// Krylov solvers stop on), `α = (r·Ad)/(Ad·Ad)`, `r = b − A xⁿ`, `d = xⁿ − xⁿ⁻¹`.
+/// `α = 1` is the linear extrapolation, `α = 0` the last solution; the flow changes
+/// smoothly from step to step, so this starts about an order of Δt closer than `xⁿ`,
+/// for two products with `A`.
+pub fn extrapolated_guess(a: &CsrMatrix, b: &[f64], last: &[f64], before: &[f64]) -> Vec<f64> {
+    let d: Vec<f64> = last.iter().zip(before).map(|(x, y)| x - y).collect();
+    let ad = a.mul_vec(&d);
+    let r: Vec<f64> = b
+        .iter()
+        .zip(a.mul_vec(last))
+        .map(|(bi, ai)| bi - ai)
+        .collect();
+    let (num, den) = (crate::la::dot(&r, &ad), crate::la::dot(&ad, &ad));
+    let alpha = if den > 0.0 { num / den } else { 0.0 };
+    last.iter().zip(&d).map(|(x, di)| x + alpha * di).collect()
+}
+
 /// Assembles and solves one Stokes problem on `space`: the convenience path for
 /// checks and one-off solves.
 pub fn solve_stokes(

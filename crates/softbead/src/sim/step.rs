@@ -525,14 +525,13 @@ impl Simulation {
         self.times.assembly += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let refactorise = may_refactor && self.state.step % p.refactor_every.max(1) == 0;
-        // Start from the linear extrapolation of the last two steps' solutions
-        // (`2xⁿ − xⁿ⁻¹`: the flow changes smoothly from step to step, so it starts
-        // an order of Δt closer than `xⁿ`), from `xⁿ` alone on the step after a
-        // renewal, and from zero where the solver is renewed (restarts begin
-        // there, so they repeat the same iterates).
+        // Start from the extrapolation of the last two steps' solutions
+        // (`extrapolated_guess`), from `xⁿ` alone on the step after a renewal, and
+        // from zero where the solver is renewed (restarts begin there, so they
+        // repeat the same iterates).
         let mut x = match (&data.last_solution, &data.previous_solution, refactorise) {
             (Some(last), Some(before), false) => {
-                last.iter().zip(before).map(|(a, b)| 2.0 * a - b).collect()
+                crate::fem::stokes_solver::extrapolated_guess(&data.matrix, &rhs, last, before)
             }
             (Some(last), None, false) => last.clone(),
             _ => vec![0.0; rhs.len()],
