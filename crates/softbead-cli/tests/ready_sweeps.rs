@@ -124,20 +124,20 @@ fn check_trend(name: &str, cases: &BTreeMap<String, (f64, f64, f64, f64)>) {
     }
 }
 
-#[test]
-fn the_newtonian_deformation_sweep_reproduces_its_reduced_numbers() {
-    let name = "deformation-vs-ca";
+/// The whole reduced check of `sweeps/NAME.toml`, a grid of `num_cases`.
+fn check_reduced_sweep(name: &str, num_cases: usize) {
     let cases = reduced_sweep(name);
-    assert_eq!(cases.len(), 15);
+    assert_eq!(cases.len(), num_cases, "{name}");
     check_trend(name, &cases);
     check_recorded(name, &cases);
 }
 
 #[test]
+fn the_newtonian_deformation_sweep_reproduces_its_reduced_numbers() {
+    check_reduced_sweep("deformation-vs-ca", 15);
+}
+
+#[test]
 fn the_giesekus_deformation_sweep_reproduces_its_reduced_numbers() {
-    let name = "giesekus-deformation-vs-ca";
-    let cases = reduced_sweep(name);
-    assert_eq!(cases.len(), 12);
-    check_trend(name, &cases);
-    check_recorded(name, &cases);
+    check_reduced_sweep("giesekus-deformation-vs-ca", 12);
 }
