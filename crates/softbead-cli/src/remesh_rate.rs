@@ -15,11 +15,15 @@ pub const WINDOW: usize = 50;
 /// Remeshes within one window that draw a warning.
 pub const WARNING_COUNT: u64 = 12;
 
-/// The busiest window of `rows` (consecutive steps): its remesh count and its last row.
-pub fn busiest_window(rows: &[SeriesRow]) -> Option<(u64, &SeriesRow)> {
+/// The remeshes within a window of rows.
+fn count(window: &[SeriesRow]) -> u64 {
+    window[window.len() - 1].remeshes - window[0].remeshes
+}
+
+/// The busiest window of `rows` (its `WINDOW + 1` rows; the earliest of equals).
+fn busiest(rows: &[SeriesRow]) -> Option<&[SeriesRow]> {
     rows.windows(WINDOW + 1)
-        .map(|w| (w[WINDOW].remeshes - w[0].remeshes, &w[WINDOW]))
-        .max_by_key(|(count, row)| (*count, std::cmp::Reverse(row.step)))
+        .max_by_key(|w| (count(w), std::cmp::Reverse(w[0].step)))
 }
 
 /// The warning for the window ending at `rows`' last row, if it is busy
@@ -31,14 +35,12 @@ pub fn latest_warning(rows: &[SeriesRow], size_particle: f64) -> Option<String> 
 
 /// The warning for the busiest window of the run, if any (for `summary.json`).
 pub fn run_warning(rows: &[SeriesRow], size_particle: f64) -> Option<String> {
-    let (_, last) = busiest_window(rows)?;
-    let end = rows.iter().position(|r| r.step == last.step)?;
-    warning(&rows[end - WINDOW..=end], size_particle)
+    warning(busiest(rows)?, size_particle)
 }
 
 fn warning(window: &[SeriesRow], size_particle: f64) -> Option<String> {
     let (first, last) = (window.first()?, window.last()?);
-    let count = last.remeshes - first.remeshes;
+    let count = count(window);
     (count >= WARNING_COUNT).then(|| {
         format!(
             "{count} remeshes in the {} steps to step {} (strain {:.2} to {:.2}): the particle \
@@ -57,6 +59,11 @@ fn warning(window: &[SeriesRow], size_particle: f64) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The busiest window of `rows`: its remesh count and its last row.
+    fn busiest_window(rows: &[SeriesRow]) -> Option<(u64, &SeriesRow)> {
+        busiest(rows).map(|w| (count(w), &w[WINDOW]))
+    }
 
     fn rows(remesh_at: impl Fn(u64) -> bool, steps: u64) -> Vec<SeriesRow> {
         let mut count = 0;

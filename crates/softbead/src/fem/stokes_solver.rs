@@ -5,7 +5,8 @@
 //!   iterative refinement ([`crate::la::direct`]); the symbolic analysis is kept
 //!   for as long as the sparsity pattern lives, so a new matrix on the same mesh
 //!   costs one numeric factorisation; between factorisations the new matrices are
-//!   solved by FGMRES from the last solution, preconditioned with the old factors
+//!   solved by FGMRES from the caller's initial guess (in a time loop,
+//!   [`extrapolated_guess`] from the last two solutions), preconditioned with the old factors
 //!   (`M = L D Lᵀ` of a nearby matrix: `M⁻¹A = I + E` with `E` small, so GMRES
 //!   needs fewer applications of `M⁻¹` than the stationary refinement
 //!   `x ← x + M⁻¹(b − Ax)`, whose error falls only by `ρ(E)` per step);
