@@ -11,14 +11,18 @@
 //!    that needs none of this is kept bit for bit;
 //! 2. its flat triangles are handed to the [`Mesher`], whose contract puts their
 //!    points first among the new vertices, bit for bit;
-//! 3. the P2 geometry is rebuilt with straight interior edges (nodes at the
+//! 3. chords of the particle joining surface vertices that are not surface edges
+//!    (the fourth edge of a cell over two neighbouring surface triangles) are
+//!    removed where that raises the cells' smallest radius ratio
+//!    ([`crate::mesh::edge_removal`]; no vertex moves or is added);
+//! 4. the P2 geometry is rebuilt with straight interior edges (nodes at the
 //!    midpoints) and every particle-surface edge node from step 1, so the curved
 //!    surface is exactly the improved one;
-//! 4. where a fresh cell folds against the curved surface, its interior vertices are
+//! 5. where a fresh cell folds against the curved surface, its interior vertices are
 //!    moved away first ([`super::untangle`]); only if that fails are the surface
 //!    edges there straightened, within a volume budget, and the volume restored by
 //!    a normal shift of the surface;
-//! 5. a mesh with bad particle cells spanning four surface vertices (flat slivers
+//! 6. a mesh with bad particle cells spanning four surface vertices (flat slivers
 //!    under two nearly cocircular surface triangles, which a Delaunay mesher makes
 //!    under a convex surface where no interior vertex is near, or cells filling a
 //!    thin tip) is made once more with a vertex embedded below each such cell's
@@ -43,7 +47,7 @@ use crate::mesh::quality::cell_quality;
 use crate::mesh::surface::SurfaceMesh;
 use crate::mesh::{Point, QuadraticMesh, Subdomain, TetMesh, TET_EDGES, TET_FACES};
 use rayon::prelude::*;
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Why a remesh failed.
 #[derive(Debug, thiserror::Error)]
@@ -266,9 +270,25 @@ fn volume_mesh(
     inside: &[Point],
 ) -> Result<(QuadraticMesh, f64, Vec<Point>), (RemeshError, Vec<Point>)> {
     let no_hint = |e: RemeshError| (e, Vec::new());
-    let lin = mesher
+    let mut lin = mesher
         .mesh_with_points(&old.linear.domain, surface, sizes, inside)
         .map_err(|e| no_hint(e.into()))?;
+    // Chords between surface vertices that are not surface edges are removed
+    // where that improves the cells (module docs of `edge_removal`).
+    let surface_edges: HashSet<[u32; 2]> = surface
+        .triangles
+        .iter()
+        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+        .map(|[a, b]| [a.min(b), a.max(b)])
+        .collect();
+    let report = crate::mesh::edge_removal::remove_spanning_edges(
+        &mut lin,
+        surface.num_points(),
+        &surface_edges,
+    );
+    if super::trace_remesh() {
+        eprintln!("remesh trace: edge removal {report:?}");
+    }
     let changed = |reason: String| no_hint(RemeshError::SurfaceChanged { reason });
     let np = surface.num_points();
     if lin.num_vertices() < np {

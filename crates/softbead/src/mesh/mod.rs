@@ -24,6 +24,7 @@
 //! Cells are stored positively oriented: `det[x1−x0, x2−x0, x3−x0] > 0`.
 
 pub mod bins;
+pub mod edge_removal;
 pub mod gmsh;
 pub mod mesher;
 pub mod periodic;
