@@ -254,7 +254,63 @@ fn removal(mesh: &TetMesh, b: u32, d: u32, around: &[usize]) -> Option<Vec<[u32;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::mesher::{verify_mesh, MeshSizes, Mesher};
+    use crate::mesh::surface::SurfaceMesh;
     use crate::mesh::BoxDomain;
+
+    fn total_volume(m: &TetMesh) -> f64 {
+        (0..m.num_cells())
+            .map(|c| {
+                let p = m.cell_points(c);
+                signed_volume(p[0], p[1], p[2], p[3])
+            })
+            .sum()
+    }
+
+    /// gmsh's mesh around a strongly flattened ellipsoid (semi-axes 1.6, 0.5, 1.0,
+    /// tilted in the flow–gradient plane, like a particle at Ca 0.5) has cells over
+    /// pairs of surface triangles; removing their chords leaves a valid mesh of the
+    /// same box and particle volumes with fewer such cells (14 → 3 here with gmsh 4.8; the three
+    /// left have rings that no triangulation of positive cells fills).
+    #[test]
+    fn a_flattened_particle_mesh_loses_spanning_cells_and_stays_valid() {
+        let mut surface = SurfaceMesh::sphere([0.0; 3], 1.0, 0.22).unwrap();
+        let (c, s) = (20f64.to_radians().cos(), 20f64.to_radians().sin());
+        surface.map_points(|p| {
+            let (x, y, z) = (1.6 * p[0], 0.5 * p[1], 1.0 * p[2]);
+            [c * x - s * y, s * x + c * y, z]
+        });
+        let domain = BoxDomain::new(6.0, 3.0, 4.0);
+        let sizes = MeshSizes {
+            at_particle: 0.35,
+            far: 1.0,
+            grading_distance: 2.0,
+        };
+        let mut mesh = Gmsh::default().mesh(&domain, &surface, &sizes).unwrap();
+        let particle_volume = |m: &TetMesh| -> f64 {
+            (0..m.num_cells())
+                .filter(|&c| m.cell_subdomain[c] == Subdomain::Particle)
+                .map(|c| {
+                    let p = m.cell_points(c);
+                    signed_volume(p[0], p[1], p[2], p[3])
+                })
+                .sum()
+        };
+        let (box_before, particle_before) = (total_volume(&mesh), particle_volume(&mesh));
+        let edges: HashSet<[u32; 2]> = surface.edges().into_iter().map(sorted).collect();
+        let report = remove_spanning_edges(&mut mesh, surface.num_points(), &edges);
+        println!("{report:?}");
+        assert!(
+            report.spanning_before > 0 && report.removed > 0,
+            "{report:?}"
+        );
+        assert!(report.spanning_after < report.spanning_before);
+        assert!(report.worst_after >= report.worst_before);
+        verify_mesh(&mesh, &surface).unwrap();
+        assert!((total_volume(&mesh) / box_before - 1.0).abs() < 1e-12);
+        assert!((particle_volume(&mesh) / particle_before - 1.0).abs() < 1e-12);
+    }
 
     /// A flat sliver `abcd` (two nearly coplanar "surface" triangles abc, acd) with
     /// three cells around its chord `bd` through an apex `e` below: removing `bd`
@@ -270,15 +326,7 @@ mod tests {
         let cells = vec![[0, 1, 2, 3], [0, 1, 3, 4], [1, 2, 3, 4]];
         let domain = BoxDomain::new(4.0, 4.0, 4.0);
         let mut mesh = TetMesh::new(domain, vertices, cells, vec![Subdomain::Particle; 3]);
-        let volume = |m: &TetMesh| -> f64 {
-            (0..m.num_cells())
-                .map(|c| {
-                    let p = m.cell_points(c);
-                    signed_volume(p[0], p[1], p[2], p[3])
-                })
-                .sum()
-        };
-        let before = volume(&mesh);
+        let before = total_volume(&mesh);
         let surface: HashSet<[u32; 2]> = [[0, 1], [1, 2], [0, 2], [0, 3], [2, 3]]
             .into_iter()
             .collect();
@@ -286,7 +334,7 @@ mod tests {
         assert_eq!(report.removed, 1, "{report:?}");
         assert_eq!(report.spanning_after, 0);
         assert_eq!(mesh.num_cells(), 2);
-        assert!((volume(&mesh) - before).abs() < 1e-14);
+        assert!((total_volume(&mesh) - before).abs() < 1e-14);
         for c in 0..mesh.num_cells() {
             assert!(mesh.cells[c].contains(&4), "{:?}", mesh.cells[c]);
             assert!(cell_quality(mesh.cell_points(c)).radius_ratio > 0.3);
