@@ -9,8 +9,13 @@ mod run_support;
 mod sweep_support;
 
 use run_support::{expect_code, read, scratch, softbead};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use sweep_support::*;
+
+/// The two tests time their signals against running cases: they take turns, so
+/// that neither's cases are starved of the cores by the other's.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 const CASES: [&str; 4] = [
     "capillary=0.05_confinement=0.4",
@@ -21,6 +26,7 @@ const CASES: [&str; 4] = [
 
 #[test]
 fn a_killed_sweep_is_rerun_and_completes_with_summary_and_plots() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("sweep-kill");
     let sweep_file = write_file(
         &dir,
@@ -191,15 +197,16 @@ fn a_killed_sweep_is_rerun_and_completes_with_summary_and_plots() {
 
 #[test]
 fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("sweep-term");
-    // 200 steps a case: long enough that neither finishes before the signal
-    // on a loaded machine, where one case's start (meshing) may lag far behind.
+    // 400 steps a case: long enough that they are both running at the signal
+    // even on a loaded machine, where one case's start (meshing) may lag behind.
     let sweep_file = write_file(
         &dir,
         "pair.toml",
         &format!(
             "{}[grid]\n\"particle.capillary\" = [0.05, 0.1]\n",
-            tiny_set(10.0)
+            tiny_set(20.0)
         ),
     );
     let out = dir.join("sweep");
@@ -222,13 +229,27 @@ fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
     signal(child.id(), "TERM");
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130), "{status:?}");
+    // Every case still running when the signal arrives stops with a checkpoint; a
+    // case may have finished first on a quiet machine (the cases are tiny), but
+    // not both, since the sweep was still running.
     let (header, rows) = summary_csv(&out);
+    let mut was_interrupted = Vec::new();
     for (row, name) in rows.iter().zip(names) {
-        assert_eq!(field(&header, row, "status"), "interrupted", "{name}");
-        assert_eq!(status_of(&out.join(name)).as_deref(), Some("interrupted"));
         let steps: u64 = field(&header, row, "steps").parse().unwrap();
-        assert!((3..200).contains(&steps), "{name}: {steps} steps");
+        match field(&header, row, "status") {
+            "interrupted" => {
+                assert_eq!(status_of(&out.join(name)).as_deref(), Some("interrupted"));
+                assert!((3..400).contains(&steps), "{name}: {steps} steps");
+                was_interrupted.push(true);
+            }
+            "finished" => {
+                assert_eq!(steps, 400, "{name}");
+                was_interrupted.push(false);
+            }
+            other => panic!("{name}: status {other}"),
+        }
     }
+    assert!(was_interrupted.contains(&true), "no case was interrupted");
     let rerun = sweep_command()
         .arg(&sweep_file)
         .args(["--jobs", "2", "--quiet", "--out"])
@@ -237,10 +258,11 @@ fn sigterm_stops_every_running_case_with_a_checkpoint_and_the_rerun_finishes() {
         .unwrap();
     expect_code(&rerun, 0);
     let (header, rows) = summary_csv(&out);
-    for row in &rows {
+    for (row, interrupted) in rows.iter().zip(was_interrupted) {
         assert_eq!(field(&header, row, "status"), "finished");
-        assert_eq!(field(&header, row, "steps"), "200");
-        assert_eq!(field(&header, row, "sessions"), "2");
+        assert_eq!(field(&header, row, "steps"), "400");
+        let sessions = if interrupted { "2" } else { "1" };
+        assert_eq!(field(&header, row, "sessions"), sessions);
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
