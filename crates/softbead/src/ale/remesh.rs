@@ -275,12 +275,7 @@ fn volume_mesh(
         .map_err(|e| no_hint(e.into()))?;
     // Chords between surface vertices that are not surface edges are removed
     // where that improves the cells (module docs of `edge_removal`).
-    let surface_edges: HashSet<[u32; 2]> = surface
-        .triangles
-        .iter()
-        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
-        .map(|[a, b]| [a.min(b), a.max(b)])
-        .collect();
+    let surface_edges: HashSet<[u32; 2]> = surface.edges().into_iter().collect();
     let report = crate::mesh::edge_removal::remove_spanning_edges(
         &mut lin,
         surface.num_points(),

@@ -157,13 +157,13 @@ fn removal(mesh: &TetMesh, b: u32, d: u32, around: &[usize]) -> Option<Vec<[u32;
     if around.iter().any(|&c| mesh.cell_subdomain[c] != subdomain) {
         return None;
     }
+    let x = |v: u32| mesh.vertices[v as usize];
     // Each cell gives an oriented ring edge (r, s) with b d r s positive.
     let mut next: HashMap<u32, u32> = HashMap::new();
     for &c in around {
         let cell = mesh.cells[c];
         let others: Vec<u32> = cell.iter().copied().filter(|&v| v != b && v != d).collect();
         let (r, s) = (others[0], others[1]);
-        let x = |v: u32| mesh.vertices[v as usize];
         let (r, s) = if signed_volume(x(b), x(d), x(r), x(s)) > 0.0 {
             (r, s)
         } else {
@@ -184,7 +184,6 @@ fn removal(mesh: &TetMesh, b: u32, d: u32, around: &[usize]) -> Option<Vec<[u32;
     if next.get(&v) != Some(&start) || ring.iter().collect::<HashSet<_>>().len() != k {
         return None;
     }
-    let x = |v: u32| mesh.vertices[v as usize];
     let old_volume: f64 = around
         .iter()
         .map(|&c| {
