@@ -148,6 +148,7 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
         remesh_quality: config.mesh.remesh_quality,
         min_quality: config.mesh.min_quality,
         stokes_solver,
+        factor_precision: config.solver.factor_precision,
         rtol: config.solver.rtol,
         refactor_every: u64::from(config.run.checkpoint_every),
         ..Parameters::default()

@@ -245,6 +245,9 @@ pub const MATRIX_MODELS: &[&str] = &["newtonian", "giesekus", "oldroyd-b", "ucm"
 /// The allowed values of `solver.stokes`.
 pub const STOKES_METHODS: &[&str] = &["auto", "direct", "iterative"];
 
+/// The allowed values of `solver.factor_precision`.
+pub const FACTOR_PRECISIONS: &[&str] = &["single", "double"];
+
 const fn float(lower: Bound, upper: Bound) -> Kind {
     Kind::Float { lower, upper }
 }
@@ -494,6 +497,18 @@ pub const KEYS: &[KeySpec] = &[
         default: DefaultValue::Str("auto"),
         unit: "-",
         meaning: "Stokes linear solver (auto chooses by problem size)",
+        relations: &[],
+    },
+    KeySpec {
+        section: "solver",
+        name: "factor_precision",
+        path: "solver.factor_precision",
+        kind: Kind::Choice(FACTOR_PRECISIONS),
+        default: DefaultValue::Str("single"),
+        unit: "-",
+        meaning: "precision of the direct solver's LDLT factors (single: half the memory and \
+                  time, a preconditioner of double-precision FGMRES, which reaches solver.rtol \
+                  either way)",
         relations: &[],
     },
     KeySpec {

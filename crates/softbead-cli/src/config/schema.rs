@@ -11,6 +11,7 @@
 //! [`super::resolve`], which is the way to build a `Config` from user input.
 
 use serde::{Deserialize, Serialize};
+use softbead::la::direct::FactorPrecision;
 
 /// The fully resolved configuration of one run.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -224,6 +225,8 @@ impl StokesMethod {
 pub struct SolverConfig {
     /// Stokes solver: "auto", "direct" or "iterative"; default "auto".
     pub stokes: StokesMethod,
+    /// Precision of the direct solver's factors: "single" or "double"; default "single".
+    pub factor_precision: FactorPrecision,
     /// Relative residual the iterative solvers reach (dimensionless); default 1e-9; in (0, 0.01].
     pub rtol: f64,
 }
@@ -232,6 +235,7 @@ impl Default for SolverConfig {
     fn default() -> Self {
         Self {
             stokes: StokesMethod::Auto,
+            factor_precision: FactorPrecision::Single,
             rtol: 1e-9,
         }
     }

@@ -9,7 +9,10 @@
 //!   [`extrapolated_guess`] from the last two solutions), preconditioned with the old factors
 //!   (`M = L D Lᵀ` of a nearby matrix: `M⁻¹A = I + E` with `E` small, so GMRES
 //!   needs fewer applications of `M⁻¹` than the stationary refinement
-//!   `x ← x + M⁻¹(b − Ax)`, whose error falls only by `ρ(E)` per step);
+//!   `x ← x + M⁻¹(b − Ax)`, whose error falls only by `ρ(E)` per step); after
+//!   a factorisation, FGMRES from zero with the new factors. The factors may be
+//!   single precision ([`FactorPrecision`], the time loop's default): FGMRES in
+//!   double precision then also removes their round-off, for a step or two more;
 //! - **iterative**: preconditioned MINRES (see [`crate::la::krylov`]) for systems
 //!   too large to factorise.
 //!
@@ -18,7 +21,7 @@
 use super::stokes::StokesSpace;
 use super::stokes_preconditioner::assemble_preconditioner_matrices;
 use crate::la::amg::{Amg, AmgParams};
-use crate::la::direct::{DirectError, SymmetricDirectSolver};
+use crate::la::direct::{DirectError, FactorPrecision, SymmetricDirectSolver};
 use crate::la::krylov::{fgmres, minres, SolverControl};
 use crate::la::ops::{BlockDiagonal, ChebyshevJacobi};
 use crate::la::{CsrMatrix, LinearOperator};
@@ -37,6 +40,9 @@ pub enum StokesSolverKind {
     /// Preconditioned MINRES.
     Iterative,
 }
+
+/// FGMRES iterations allowed with fresh factors.
+const FRESH_FACTOR_ITERATIONS: usize = 30;
 
 /// Largest system solved directly under [`StokesSolverKind::Auto`].
 pub const AUTO_DIRECT_LIMIT: usize = 150_000;
@@ -103,6 +109,8 @@ pub struct StokesSolver {
     pub max_reuse_iterations: usize,
     /// Numeric factorisations so far.
     pub num_factorisations: usize,
+    /// Precision of the direct path's factors (set before the first solve).
+    pub factor_precision: FactorPrecision,
 }
 
 impl StokesSolver {
@@ -123,6 +131,7 @@ impl StokesSolver {
             tolerance,
             max_reuse_iterations: 12,
             num_factorisations: 0,
+            factor_precision: FactorPrecision::Double,
         }
     }
 
@@ -200,11 +209,13 @@ impl StokesSolver {
         if self.direct.is_none() {
             let (groups, num_groups) = space.unknown_groups();
             let perm = crate::la::ordering::nested_dissection(&space.pattern, &groups, num_groups);
-            self.direct = Some(SymmetricDirectSolver::analyse_with_ordering(
+            let mut direct = SymmetricDirectSolver::analyse_with_ordering(
                 Arc::clone(&space.pattern),
                 space.pivot_signs(),
                 perm,
-            )?);
+            )?;
+            direct.precision = self.factor_precision;
+            self.direct = Some(direct);
         }
         stats.analysis_s = t.elapsed().as_secs_f64();
         let solver = self.direct.as_mut().expect("analysed above");
@@ -215,7 +226,7 @@ impl StokesSolver {
                 abs_tol: 0.0,
                 max_iter: self.max_reuse_iterations,
             };
-            let precond = OldFactors(solver);
+            let precond = Factors(solver);
             let reused = fgmres(a, &precond, b, x, &control, self.max_reuse_iterations, None);
             stats.solve_s = t.elapsed().as_secs_f64();
             // Otherwise refactorise (the solve below starts afresh from M⁻¹b).
@@ -230,14 +241,39 @@ impl StokesSolver {
         self.factorised = true;
         self.num_factorisations += 1;
         stats.setup_s = t.elapsed().as_secs_f64();
+        // FGMRES from zero with the new factors: what it returns depends on `a`
+        // and `b` only (a restart repeats it), and it converges in one or two
+        // iterations with double-precision factors, a few more with single ones.
         let t = Instant::now();
-        solver.tolerance = self.tolerance;
-        solver.max_refinements = 10;
-        let d = solver.solve_into(a, b, x)?;
+        x.fill(0.0);
+        let control = SolverControl {
+            rel_tol: self.tolerance,
+            abs_tol: 0.0,
+            max_iter: FRESH_FACTOR_ITERATIONS,
+        };
+        let fresh = fgmres(
+            a,
+            &Factors(solver),
+            b,
+            x,
+            &control,
+            FRESH_FACTOR_ITERATIONS,
+            None,
+        );
         stats.solve_s += t.elapsed().as_secs_f64();
-        stats.iterations = d.refinements;
-        stats.relative_residual = d.relative_residual;
-        Ok(stats)
+        let bnorm = crate::la::norm2(b).max(1e-300);
+        match fresh {
+            Ok(s) => {
+                stats.iterations = s.iterations;
+                stats.relative_residual = s.final_residual / bnorm;
+                Ok(stats)
+            }
+            Err(e) => Err(StokesSolveError::Direct(DirectError::NotConverged {
+                residual: e.stats().final_residual / bnorm,
+                refinements: e.stats().iterations,
+                tolerance: self.tolerance,
+            })),
+        }
     }
 }
 
@@ -271,35 +307,46 @@ pub fn solve_stokes(
     kind: StokesSolverKind,
     tolerance: f64,
 ) -> Result<(super::stokes::StokesFields, StokesSolveStats), StokesSolveError> {
-    use super::stokes::{assemble_stokes, StokesProblem, StokesQuadrature};
-    let problem = StokesProblem {
+    let problem = super::stokes::StokesProblem {
         viscosity,
         boundary,
         body_force,
         stress: None,
     };
+    let mut solver = StokesSolver::new(space, kind, tolerance);
+    solve_with(&mut solver, space, mesh, &problem)
+}
+
+/// Assembles `problem` on `space` and solves it with `solver` (factorising anew).
+fn solve_with(
+    solver: &mut StokesSolver,
+    space: &super::stokes::StokesSpace,
+    mesh: &crate::mesh::QuadraticMesh,
+    problem: &super::stokes::StokesProblem<'_>,
+) -> Result<(super::stokes::StokesFields, StokesSolveStats), StokesSolveError> {
+    use super::stokes::{assemble_stokes, StokesQuadrature};
     let mut a = CsrMatrix::zeros(space.pattern.clone());
     let mut b = vec![0.0; space.num_unknowns()];
     assemble_stokes(
         space,
         mesh,
-        &problem,
+        problem,
         &StokesQuadrature::default(),
         Some(&mut a),
         &mut b,
     );
-    let mut solver = StokesSolver::new(space, kind, tolerance);
-    let setup = solver.update_preconditioner(space, mesh, viscosity);
+    let setup = solver.update_preconditioner(space, mesh, problem.viscosity);
     let mut x = vec![0.0; space.num_unknowns()];
     let mut stats = solver.solve(space, &a, &b, &mut x, true)?;
     stats.setup_s += setup;
-    Ok((space.unpack(&x, boundary), stats))
+    Ok((space.unpack(&x, problem.boundary), stats))
 }
 
-/// An old `LDLᵀ` factorisation as a preconditioner: `y = M⁻¹ x`.
-struct OldFactors<'a>(&'a SymmetricDirectSolver);
+/// An `LDLᵀ` factorisation (of this matrix or a nearby one) as a preconditioner:
+/// `y = M⁻¹ x`.
+struct Factors<'a>(&'a SymmetricDirectSolver);
 
-impl LinearOperator for OldFactors<'_> {
+impl LinearOperator for Factors<'_> {
     fn nrows(&self) -> usize {
         self.0.num_rows()
     }
@@ -313,5 +360,69 @@ impl LinearOperator for OldFactors<'_> {
         self.0
             .apply_factor_in_place(y)
             .expect("only used once factorised");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::stokes::{PressureLevel, StokesProblem, StokesSpace};
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::{structured::box_mesh, BoxDomain, Point, QuadraticMesh};
+
+    /// Two-layer Couette flow (viscosities 1 and 100, interface on a mesh plane),
+    /// exact in P2: single-precision factors reach the same accuracy as double
+    /// ones through the double-precision FGMRES, and on a matrix that has moved
+    /// on (a reused factorisation) as well.
+    #[test]
+    fn single_precision_factors_give_double_precision_solutions() {
+        let d = BoxDomain::new(4.0, 2.0, 4.0);
+        let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
+        let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
+        let is_wall = |x: Point| (x[1].abs() - 1.0).abs() < 1e-12;
+        let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
+        let exact = |mu_high: f64| {
+            let tau = 2.0 / (1.0 + 1.0 / mu_high);
+            move |x: Point| {
+                let ux = if x[1] < 0.0 {
+                    -1.0 + tau * (x[1] + 1.0)
+                } else {
+                    1.0 - tau / mu_high * (1.0 - x[1])
+                };
+                [ux, 0.0, 0.0]
+            }
+        };
+        let mut errors = Vec::new();
+        for precision in [FactorPrecision::Double, FactorPrecision::Single] {
+            let mut solver = StokesSolver::new(&space, StokesSolverKind::Direct, 1e-13);
+            solver.factor_precision = precision;
+            for mu_high in [100.0, 120.0] {
+                let mu = mesh.linear.per_subdomain([1.0, mu_high]);
+                let boundary = exact(mu_high);
+                let problem = StokesProblem {
+                    viscosity: &mu,
+                    boundary: &boundary,
+                    body_force: None,
+                    stress: None,
+                };
+                let (fields, stats) = if mu_high == 100.0 {
+                    solve_with(&mut solver, &space, &mesh, &problem).unwrap()
+                } else {
+                    // The second matrix reuses the first one's factors.
+                    use crate::fem::stokes::{assemble_stokes, StokesQuadrature};
+                    let mut a = CsrMatrix::zeros(space.pattern.clone());
+                    let mut b = vec![0.0; space.num_unknowns()];
+                    let q = StokesQuadrature::default();
+                    assemble_stokes(&space, &mesh, &problem, &q, Some(&mut a), &mut b);
+                    let mut x = vec![0.0; space.num_unknowns()];
+                    let stats = solver.solve(&space, &a, &b, &mut x, false).unwrap();
+                    (space.unpack(&x, boundary), stats)
+                };
+                assert!(stats.relative_residual <= 1e-13, "{precision:?}: {stats:?}");
+                errors.push(space.max_nodal_error(&fields.velocity, boundary));
+            }
+            assert_eq!(solver.num_factorisations, 1, "{precision:?}");
+        }
+        assert!(errors.iter().all(|&e| e < 1e-10), "{errors:?}");
     }
 }

@@ -9,6 +9,14 @@
 //!
 //! The symbolic analysis depends only on the sparsity pattern: it is computed once
 //! per mesh and reused by every numeric factorisation.
+//!
+//! The factors may be kept in single precision ([`FactorPrecision::Single`]): the
+//! matrix is rounded to `f32` and factorised there, so the factors are those of a
+//! matrix `A + δA` with `‖δA‖ ≈ ε₃₂‖A‖` (`ε₃₂ ≈ 6e-8`), and `M⁻¹A = I + E` with
+//! `‖E‖ ≲ κ(A)ε₃₂`. Used as the preconditioner of refinement or FGMRES against the
+//! exact `A` in double precision (mixed-precision iterative refinement), they give
+//! the double-precision solution at half the memory and memory traffic of the
+//! factors, which is what the triangular solves are bound by.
 
 use super::{CsrMatrix, SparsityPattern};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -52,6 +60,28 @@ pub struct DirectStats {
     pub relative_residual: f64,
 }
 
+/// The precision the `LDLᵀ` factors are computed and stored in.
+///
+/// `Single` factorises a copy of the matrix rounded to `f32`: the factors are
+/// those of `A + δA` with `‖δA‖ ≈ ε₃₂ ‖A‖`, so `M⁻¹A = I + E` with
+/// `‖E‖ ≲ κ(A) ε₃₂`; refinement or FGMRES against the exact `A` in double precision
+/// removes `E` (mixed-precision refinement), at half the factor's memory traffic.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FactorPrecision {
+    /// `f64` factors.
+    #[default]
+    Double,
+    /// `f32` factors.
+    Single,
+}
+
+/// The numeric factor's values.
+enum FactorValues {
+    Double(Vec<f64>),
+    Single(Vec<f32>),
+}
+
 /// A reusable `LDLᵀ` solver for one sparsity pattern.
 pub struct SymmetricDirectSolver {
     pattern: Arc<SparsityPattern>,
@@ -59,8 +89,12 @@ pub struct SymmetricDirectSolver {
     row_idx: Vec<u32>,
     signs: Vec<i8>,
     symbolic: SymbolicCholesky<u32>,
-    factor_values: Vec<f64>,
+    factor: FactorValues,
     factorised: bool,
+    /// Keep the factors in single precision (half the memory and memory traffic;
+    /// the solves are then a preconditioner of iterative refinement or a Krylov
+    /// method in double precision, see [`FactorPrecision`]).
+    pub precision: FactorPrecision,
     /// Relative residual at which refinement stops.
     pub tolerance: f64,
     /// Maximum refinement steps.
@@ -123,8 +157,9 @@ impl SymmetricDirectSolver {
             row_idx,
             signs,
             symbolic,
-            factor_values: Vec::new(),
+            factor: FactorValues::Double(Vec::new()),
             factorised: false,
+            precision: FactorPrecision::Double,
             tolerance: 1e-12,
             max_refinements: 10,
         })
@@ -137,7 +172,11 @@ impl SymmetricDirectSolver {
 
     /// Bytes held by the factor.
     pub fn memory_bytes(&self) -> usize {
-        self.symbolic.len_val() * 8 + (self.col_ptr.len() + self.row_idx.len()) * 4
+        let value_bytes = match self.precision {
+            FactorPrecision::Double => 8,
+            FactorPrecision::Single => 4,
+        };
+        self.symbolic.len_val() * value_bytes + (self.col_ptr.len() + self.row_idx.len()) * 4
     }
 
     /// Numeric factorisation of `matrix` (whose pattern must be the analysed one).
@@ -155,37 +194,72 @@ impl SymmetricDirectSolver {
                     .map(|(_, &v)| v)
             })
             .collect();
+        let scale = upper.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+        self.factor = match self.precision {
+            FactorPrecision::Double => {
+                let mut values =
+                    match std::mem::replace(&mut self.factor, FactorValues::Double(Vec::new())) {
+                        FactorValues::Double(v) => v,
+                        FactorValues::Single(_) => Vec::new(),
+                    };
+                self.factorize_as(&upper, &mut values, 1e-10 * scale, 1e-13 * scale)?;
+                FactorValues::Double(values)
+            }
+            FactorPrecision::Single => {
+                let upper: Vec<f32> = upper.iter().map(|&v| v as f32).collect();
+                let mut values =
+                    match std::mem::replace(&mut self.factor, FactorValues::Double(Vec::new())) {
+                        FactorValues::Single(v) => v,
+                        FactorValues::Double(_) => Vec::new(),
+                    };
+                let scale = scale as f32;
+                self.factorize_as(&upper, &mut values, 1e-7 * scale, 1e-9 * scale)?;
+                FactorValues::Single(values)
+            }
+        };
+        self.factorised = true;
+        Ok(())
+    }
+
+    /// The numeric `LDLᵀ` of the upper triangle `upper` (the analysed pattern) into
+    /// `values`, pivots of the wrong sign or below `epsilon` replaced by `±delta`.
+    fn factorize_as<T: faer::traits::ComplexField<Real = T> + Copy>(
+        &self,
+        upper: &[T],
+        values: &mut Vec<T>,
+        delta: T,
+        epsilon: T,
+    ) -> Result<(), DirectError> {
+        let n = self.pattern.nrows();
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx),
-            &upper,
+            upper,
         );
-        let scale = upper.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        self.factor_values.resize(self.symbolic.len_val(), 0.0);
+        values.resize(self.symbolic.len_val(), T::zero_impl());
         let par = Par::rayon(0);
-        let params: Spec<LdltParams, f64> = Default::default();
+        let params: Spec<LdltParams, T> = Default::default();
         let mut mem = MemBuffer::try_new(
             self.symbolic
-                .factorize_numeric_ldlt_scratch::<f64>(par, params),
+                .factorize_numeric_ldlt_scratch::<T>(par, params),
         )
         .map_err(|_| {
             DirectError::Factorisation("out of memory for the factorisation workspace".into())
         })?;
         self.symbolic
             .factorize_numeric_ldlt(
-                &mut self.factor_values,
+                values,
                 a,
                 Side::Upper,
                 LdltRegularization {
                     dynamic_regularization_signs: Some(&self.signs),
-                    dynamic_regularization_delta: 1e-10 * scale.max(1e-300),
-                    dynamic_regularization_epsilon: 1e-13 * scale.max(1e-300),
+                    dynamic_regularization_delta: delta,
+                    dynamic_regularization_epsilon: epsilon,
                 },
                 par,
                 MemStack::new(&mut mem),
                 params,
             )
             .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
-        self.factorised = true;
         Ok(())
     }
 
@@ -201,10 +275,29 @@ impl SymmetricDirectSolver {
         }
         let n = x.len();
         let par = Par::rayon(0);
-        let ldlt = LdltRef::new(&self.symbolic, &self.factor_values);
-        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, par));
-        let rhs = MatMut::from_column_major_slice_mut(x, n, 1);
-        ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+        match &self.factor {
+            FactorValues::Double(values) => {
+                let ldlt = LdltRef::new(&self.symbolic, values);
+                let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, par));
+                let rhs = MatMut::from_column_major_slice_mut(x, n, 1);
+                ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+            }
+            FactorValues::Single(values) => {
+                // Scaled so that no entry under- or overflows in f32.
+                let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if scale == 0.0 {
+                    return Ok(());
+                }
+                let mut y: Vec<f32> = x.iter().map(|&v| (v / scale) as f32).collect();
+                let ldlt = LdltRef::new(&self.symbolic, values);
+                let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f32>(1, par));
+                let rhs = MatMut::from_column_major_slice_mut(&mut y, n, 1);
+                ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+                for (xi, yi) in x.iter_mut().zip(&y) {
+                    *xi = f64::from(*yi) * scale;
+                }
+            }
+        }
         Ok(())
     }
 

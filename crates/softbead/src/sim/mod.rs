@@ -37,6 +37,7 @@ pub use safety::{Cause, Recovery, SafeStep, SafetyPolicy, StepFailure};
 pub use step::{Simulation, SimulationError, StageTimes, StepReport};
 
 use crate::fem::stokes_solver::StokesSolverKind;
+use crate::la::direct::FactorPrecision;
 use crate::mesh::mesher::MeshSizes;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::Giesekus;
@@ -89,6 +90,10 @@ pub struct Parameters {
     pub min_quality: f64,
     /// Linear solver of the Stokes systems.
     pub stokes_solver: StokesSolverKind,
+    /// Precision of the direct Stokes solver's factors (double in checkpoints
+    /// written before the choice existed).
+    #[serde(default)]
+    pub factor_precision: FactorPrecision,
     /// Relative residual of the Stokes solves.
     pub rtol: f64,
     /// Steps between forced Stokes refactorisations (checkpoints fall on multiples
@@ -132,6 +137,7 @@ impl Default for Parameters {
             remesh_quality: 0.15,
             min_quality: 0.05,
             stokes_solver: StokesSolverKind::Auto,
+            factor_precision: FactorPrecision::Single,
             rtol: 1e-9,
             refactor_every: 25,
         }

@@ -925,7 +925,8 @@ impl MeshData {
         let stokes = StokesSpace::new(mesh, &periodic, is_wall, PressureLevel::Pin);
         let particle = SubdomainSpace::new(mesh, &periodic, Subdomain::Particle);
         let matrix = CsrMatrix::zeros(stokes.pattern.clone());
-        let solver = StokesSolver::new(&stokes, params.stokes_solver, params.rtol);
+        let mut solver = StokesSolver::new(&stokes, params.stokes_solver, params.rtol);
+        solver.factor_precision = params.factor_precision;
         let particle_operators = FieldOperators::new(&particle)?;
         let liquid = match params.liquid {
             Liquid::Newtonian => None,
