@@ -16,6 +16,10 @@
 //! the sparse factorisation dominates and grows faster than `n`), and
 //! `base + b n` for the iterative one. The run's solver is the one
 //! `solver.stokes` picks for `n` (`auto`: direct up to 150 000 unknowns).
+//! The direct fit was calibrated with double-precision factors; with
+//! `solver.factor_precision = "single"` (the default) the measured peak is about
+//! 35–40 % lower (126 against 192 MB at 22k dofs, 596 against 986 MB at 72k,
+//! docs/BENCHMARKS.md), so the estimate is then an upper bound.
 
 use crate::config::{Config, StokesMethod};
 use crate::resources::mem_available_mb;
