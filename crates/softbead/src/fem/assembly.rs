@@ -1,18 +1,30 @@
 //! Threaded, deterministic assembly of cell contributions into CSR matrices and vectors.
 //!
-//! Cells are greedily coloured so that no two cells of one colour share a node;
-//! the cells of one colour are then processed in parallel, each adding its local
-//! matrix into rows no other cell of that colour touches. Colours are processed in
-//! a fixed order, so the floating-point sums (and the results) do not depend on
-//! the number of threads — a restart continues bit for bit.
+//! The cells are cut into small *blocks* of neighbouring cells (grown breadth-first
+//! through shared nodes, [`BLOCK_CELLS`] cells each), and the blocks are greedily
+//! coloured so that no two blocks of one colour share a node. The blocks of one
+//! colour are processed in parallel, the cells of a block one after the other, each
+//! adding its local matrix into rows no other block of that colour touches.
+//! Consecutive cells of a block share most of their nodes, so the rows they add into
+//! are still in cache (colouring single cells instead spreads each colour over the
+//! whole mesh, and the scattered additions then wait on memory). Colours, blocks
+//! within a colour and cells within a block are processed in a fixed order, so the
+//! floating-point sums (and the results) do not depend on the number of threads — a
+//! restart continues bit for bit.
 
 use crate::la::{CsrMatrix, SparsityPattern};
 use rayon::prelude::*;
 use std::sync::Arc;
 
-/// Cells grouped by colour; cells in one group share no node.
+/// Cells per block.
+pub const BLOCK_CELLS: usize = 32;
+
+/// Blocks of neighbouring cells, grouped by colour; blocks of one colour share no node.
 #[derive(Clone, Debug)]
 pub struct Colouring {
+    /// `blocks[b]` lists the cells of block `b`, in processing order.
+    blocks: Vec<Vec<u32>>,
+    /// `groups[k]` lists the blocks of colour `k`.
     groups: Vec<Vec<u32>>,
 }
 
@@ -20,28 +32,33 @@ impl Colouring {
     /// Colours the cells of a dofmap-like array (`nodes_per_cell` node indices per
     /// cell, `num_nodes` nodes in all).
     pub fn new(cell_nodes: &[u32], nodes_per_cell: usize, num_nodes: usize) -> Self {
+        let blocks = cell_blocks(cell_nodes, nodes_per_cell, num_nodes, BLOCK_CELLS);
         const WORDS: usize = 8; // up to 512 colours
         let mut used = vec![[0u64; WORDS]; num_nodes];
         let mut groups: Vec<Vec<u32>> = Vec::new();
-        for (c, nodes) in cell_nodes.chunks_exact(nodes_per_cell).enumerate() {
+        let nodes_of = |c: u32| {
+            let c = c as usize;
+            &cell_nodes[c * nodes_per_cell..(c + 1) * nodes_per_cell]
+        };
+        for (b, cells) in blocks.iter().enumerate() {
             let mut mask = [0u64; WORDS];
-            for &n in nodes {
+            for &n in cells.iter().flat_map(|&c| nodes_of(c)) {
                 for w in 0..WORDS {
                     mask[w] |= used[n as usize][w];
                 }
             }
             let colour = (0..WORDS * 64)
                 .find(|&k| mask[k / 64] & (1 << (k % 64)) == 0)
-                .expect("more than 512 colours needed: the mesh has a node in too many cells");
-            for &n in nodes {
+                .expect("more than 512 colours needed: the mesh has a node in too many blocks");
+            for &n in cells.iter().flat_map(|&c| nodes_of(c)) {
                 used[n as usize][colour / 64] |= 1 << (colour % 64);
             }
             if colour == groups.len() {
                 groups.push(Vec::new());
             }
-            groups[colour].push(c as u32);
+            groups[colour].push(b as u32);
         }
-        Colouring { groups }
+        Colouring { blocks, groups }
     }
 
     /// Number of colours.
@@ -49,17 +66,88 @@ impl Colouring {
         self.groups.len()
     }
 
-    /// The cell groups, one per colour.
-    pub fn groups(&self) -> &[Vec<u32>] {
-        &self.groups
+    /// The cells of each colour (the cells of its blocks, in processing order).
+    pub fn cells_by_colour(&self) -> Vec<Vec<u32>> {
+        self.groups
+            .iter()
+            .map(|g| {
+                g.iter()
+                    .flat_map(|&b| self.blocks[b as usize].iter().copied())
+                    .collect()
+            })
+            .collect()
     }
 
-    /// Runs `f(cell)` for every cell, colour by colour, in parallel within a colour.
+    /// Runs `f(cell)` for every cell, colour by colour, the blocks of a colour in
+    /// parallel, the cells of a block in order.
     pub fn for_each(&self, f: impl Fn(usize) + Sync) {
         for g in &self.groups {
-            g.par_iter().with_min_len(64).for_each(|&c| f(c as usize));
+            g.par_iter().for_each(|&b| {
+                for &c in &self.blocks[b as usize] {
+                    f(c as usize);
+                }
+            });
         }
     }
+}
+
+/// Cuts the cells into blocks of at most `size` cells, each grown breadth-first
+/// (through shared nodes) from the lowest-numbered cell not yet taken.
+fn cell_blocks(
+    cell_nodes: &[u32],
+    nodes_per_cell: usize,
+    num_nodes: usize,
+    size: usize,
+) -> Vec<Vec<u32>> {
+    let num_cells = cell_nodes.len() / nodes_per_cell;
+    // Node → cells, compressed.
+    let mut start = vec![0usize; num_nodes + 1];
+    for &n in cell_nodes {
+        start[n as usize + 1] += 1;
+    }
+    for i in 0..num_nodes {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut cells_of_node = vec![0u32; cell_nodes.len()];
+    for (k, &n) in cell_nodes.iter().enumerate() {
+        cells_of_node[fill[n as usize]] = (k / nodes_per_cell) as u32;
+        fill[n as usize] += 1;
+    }
+    let mut taken = vec![false; num_cells];
+    // The block that last queued a cell (so a cell is queued once per block).
+    let mut queued_by = vec![usize::MAX; num_cells];
+    let mut blocks = Vec::with_capacity(num_cells.div_ceil(size));
+    let mut queue = std::collections::VecDeque::new();
+    for seed in 0..num_cells {
+        if taken[seed] {
+            continue;
+        }
+        let id = blocks.len();
+        let mut block = Vec::with_capacity(size);
+        queue.clear();
+        queue.push_back(seed as u32);
+        queued_by[seed] = id;
+        while let Some(c) = queue.pop_front() {
+            if block.len() == size {
+                break;
+            }
+            let cu = c as usize;
+            taken[cu] = true;
+            block.push(c);
+            for &n in &cell_nodes[cu * nodes_per_cell..(cu + 1) * nodes_per_cell] {
+                for &d in &cells_of_node[start[n as usize]..start[n as usize + 1]] {
+                    let du = d as usize;
+                    if !taken[du] && queued_by[du] != id {
+                        queued_by[du] = id;
+                        queue.push_back(d);
+                    }
+                }
+            }
+        }
+        blocks.push(block);
+    }
+    blocks
 }
 
 /// A view through which cells of one colour add into a matrix and a vector concurrently.
@@ -125,5 +213,44 @@ impl<'a> SharedSink<'a> {
     /// Whether a matrix is being assembled.
     pub fn has_matrix(&self) -> bool {
         self.matrix.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chain of triangles (cell `c` on nodes `c, c+1, c+2`): every cell is taken
+    /// once, and the blocks of one colour share no node.
+    #[test]
+    fn blocks_of_one_colour_share_no_node_and_every_cell_is_taken_once() {
+        for n in [1usize, 5, 31, 32, 33, 100, 1000] {
+            let cells: Vec<u32> = (0..n as u32).flat_map(|c| [c, c + 1, c + 2]).collect();
+            let colouring = Colouring::new(&cells, 3, n + 2);
+            let mut seen = vec![0; n];
+            for c in colouring.cells_by_colour().into_iter().flatten() {
+                seen[c as usize] += 1;
+            }
+            assert!(seen.iter().all(|&k| k == 1), "n = {n}");
+            // Nodes per colour: blocks of one colour are disjoint in nodes.
+            for g in &colouring.groups {
+                let mut used = vec![usize::MAX; n + 2];
+                for &b in g {
+                    for &c in &colouring.blocks[b as usize] {
+                        for &v in &cells[3 * c as usize..3 * c as usize + 3] {
+                            assert!(
+                                used[v as usize] == usize::MAX || used[v as usize] == b as usize,
+                                "n = {n}: node {v} in two blocks of one colour"
+                            );
+                            used[v as usize] = b as usize;
+                        }
+                    }
+                }
+            }
+            assert!(colouring
+                .blocks
+                .iter()
+                .all(|b| !b.is_empty() && b.len() <= BLOCK_CELLS));
+        }
     }
 }
