@@ -16,15 +16,14 @@
 //! the sparse factorisation dominates and grows faster than `n`), and
 //! `base + b n` for the iterative one. The run's solver is the one
 //! `solver.stokes` picks for `n` (`auto`: direct up to 150 000 unknowns).
-//! The direct fit was calibrated with double-precision factors; with
-//! `solver.factor_precision = "single"` (the default) the measured peak is about
-//! 35–40 % lower (126 against 192 MB at 22k dofs, 596 against 986 MB at 72k,
-//! docs/BENCHMARKS.md), so the estimate is then an upper bound.
+//! The direct fit depends on `solver.factor_precision`: single-precision factors
+//! (the default) hold half the bytes, and the peak is 35–40 % lower.
 
 use crate::config::{Config, StokesMethod};
 use crate::resources::mem_available_mb;
 use crate::CliError;
 use softbead::fem::stokes_solver::AUTO_DIRECT_LIMIT;
+use softbead::la::direct::FactorPrecision;
 
 /// Cells per unit of `∫ h⁻³ dx` (calibrated: 8.3 to 9.3 over the runs measured).
 const CELLS_PER_INVERSE_CUBE: f64 = 9.0;
@@ -32,10 +31,15 @@ const CELLS_PER_INVERSE_CUBE: f64 = 9.0;
 const UNKNOWNS_PER_CELL: f64 = 4.0;
 /// Resident memory of the program before any mesh (MB).
 const BASE_MB: f64 = 10.0;
-/// Direct solver: `DIRECT_MB_COEFFICIENT · n^DIRECT_EXPONENT` MB (fit within
-/// 3.5 % to 5.6k–116k unknowns).
+/// Direct solver with double-precision factors: `DIRECT_MB_COEFFICIENT ·
+/// n^DIRECT_EXPONENT` MB (fit within 3.5 % to 5.6k–116k unknowns).
 const DIRECT_MB_COEFFICIENT: f64 = 2.447e-4;
 const DIRECT_EXPONENT: f64 = 1.3675;
+/// The same with single-precision factors (fit within 7 % to 19k–116k unknowns,
+/// peaks 125, 384, 593 and 1225 MB at 19,030, 48,114, 66,166 and 116,171
+/// unknowns; docs/RELIABILITY.md).
+const SINGLE_DIRECT_MB_COEFFICIENT: f64 = 4.92e-4;
+const SINGLE_DIRECT_EXPONENT: f64 = 1.262;
 /// Iterative solver: MB per unknown (fit within 12 % to 48k–195k unknowns).
 const ITERATIVE_MB_PER_UNKNOWN: f64 = 1.8e-3;
 /// Safety factor applied to the estimate before comparing with the limit.
@@ -75,11 +79,13 @@ fn is_direct(config: &Config, unknowns: f64) -> bool {
 }
 
 /// Peak memory (MB) for `unknowns` Stokes unknowns.
-pub fn memory_mb(unknowns: f64, direct: bool) -> f64 {
-    let solver = if direct {
-        DIRECT_MB_COEFFICIENT * unknowns.powf(DIRECT_EXPONENT)
-    } else {
-        ITERATIVE_MB_PER_UNKNOWN * unknowns
+pub fn memory_mb(unknowns: f64, direct: bool, precision: FactorPrecision) -> f64 {
+    let solver = match (direct, precision) {
+        (true, FactorPrecision::Double) => DIRECT_MB_COEFFICIENT * unknowns.powf(DIRECT_EXPONENT),
+        (true, FactorPrecision::Single) => {
+            SINGLE_DIRECT_MB_COEFFICIENT * unknowns.powf(SINGLE_DIRECT_EXPONENT)
+        }
+        (false, _) => ITERATIVE_MB_PER_UNKNOWN * unknowns,
     };
     BASE_MB + solver
 }
@@ -129,7 +135,7 @@ pub fn estimate_from_config(config: &Config) -> MemoryEstimate {
         cells,
         unknowns,
         direct,
-        mb: memory_mb(unknowns, direct),
+        mb: memory_mb(unknowns, direct, config.solver.factor_precision),
     }
 }
 
@@ -140,7 +146,7 @@ pub fn estimate_from_mesh(config: &Config, cells: usize, unknowns: usize) -> Mem
         cells: cells as f64,
         unknowns: unknowns as f64,
         direct,
-        mb: memory_mb(unknowns as f64, direct),
+        mb: memory_mb(unknowns as f64, direct, config.solver.factor_precision),
     }
 }
 
@@ -188,5 +194,31 @@ fn size_text(mb: f64) -> String {
         format!("{:.1} GB", mb / 1024.0)
     } else {
         format!("{mb:.0} MB")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The direct-solver models against the measured peaks they were fitted to
+    /// (docs/RELIABILITY.md, "Memory").
+    #[test]
+    fn the_direct_models_match_their_calibration_runs() {
+        let single = [
+            (19_030.0, 125.0),
+            (48_114.0, 384.0),
+            (66_166.0, 593.0),
+            (116_171.0, 1225.0),
+        ];
+        for (n, mb) in single {
+            let model = memory_mb(n, true, FactorPrecision::Single);
+            assert!((model / mb - 1.0).abs() < 0.08, "single, {n} unknowns: {model} MB");
+        }
+        let double = [(19_002.0, 185.0), (65_959.0, 989.0), (115_906.0, 2006.0)];
+        for (n, mb) in double {
+            let model = memory_mb(n, true, FactorPrecision::Double);
+            assert!((model / mb - 1.0).abs() < 0.04, "double, {n} unknowns: {model} MB");
+        }
     }
 }
