@@ -213,12 +213,18 @@ mod tests {
         ];
         for (n, mb) in single {
             let model = memory_mb(n, true, FactorPrecision::Single);
-            assert!((model / mb - 1.0).abs() < 0.08, "single, {n} unknowns: {model} MB");
+            assert!(
+                (model / mb - 1.0).abs() < 0.08,
+                "single, {n} unknowns: {model} MB"
+            );
         }
         let double = [(19_002.0, 185.0), (65_959.0, 989.0), (115_906.0, 2006.0)];
         for (n, mb) in double {
             let model = memory_mb(n, true, FactorPrecision::Double);
-            assert!((model / mb - 1.0).abs() < 0.04, "double, {n} unknowns: {model} MB");
+            assert!(
+                (model / mb - 1.0).abs() < 0.04,
+                "double, {n} unknowns: {model} MB"
+            );
         }
     }
 }

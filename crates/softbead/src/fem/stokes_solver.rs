@@ -1,8 +1,8 @@
 //! Solution of the assembled Stokes saddle-point system.
 //!
 //! Two paths behind one type:
-//! - **direct**: faer's supernodal `LDLᵀ` with prescribed pivot signs and
-//!   iterative refinement ([`crate::la::direct`]); the symbolic analysis is kept
+//! - **direct**: faer's supernodal `LDLᵀ` with prescribed pivot signs
+//!   ([`crate::la::direct`]) as the preconditioner of FGMRES; the symbolic analysis is kept
 //!   for as long as the sparsity pattern lives, so a new matrix on the same mesh
 //!   costs one numeric factorisation; between factorisations the new matrices are
 //!   solved by FGMRES from the caller's initial guess (in a time loop,
@@ -12,7 +12,8 @@
 //!   `x ← x + M⁻¹(b − Ax)`, whose error falls only by `ρ(E)` per step); after
 //!   a factorisation, FGMRES from zero with the new factors. The factors may be
 //!   single precision ([`FactorPrecision`], the time loop's default): FGMRES in
-//!   double precision then also removes their round-off, for a step or two more;
+//!   double precision then also removes their round-off, for a step or two more
+//!   (should it not converge, that factorisation is redone in double precision);
 //! - **iterative**: preconditioned MINRES (see [`crate::la::krylov`]) for systems
 //!   too large to factorise.
 //!
@@ -40,9 +41,6 @@ pub enum StokesSolverKind {
     /// Preconditioned MINRES.
     Iterative,
 }
-
-/// FGMRES iterations allowed with fresh factors.
-const FRESH_FACTOR_ITERATIONS: usize = 30;
 
 /// Largest system solved directly under [`StokesSolverKind::Auto`].
 pub const AUTO_DIRECT_LIMIT: usize = 150_000;
@@ -107,6 +105,9 @@ pub struct StokesSolver {
     pub tolerance: f64,
     /// FGMRES iterations allowed with an old factorisation before refactorising.
     pub max_reuse_iterations: usize,
+    /// FGMRES iterations allowed with fresh factors (beyond them, single-precision
+    /// factors are redone in double precision, and double ones fail).
+    pub max_fresh_iterations: usize,
     /// Numeric factorisations so far.
     pub num_factorisations: usize,
     /// Precision of the direct path's factors (set before the first solve).
@@ -130,6 +131,7 @@ impl StokesSolver {
             factorised: false,
             tolerance,
             max_reuse_iterations: 12,
+            max_fresh_iterations: 30,
             num_factorisations: 0,
             factor_precision: FactorPrecision::Double,
         }
@@ -229,50 +231,63 @@ impl StokesSolver {
             let precond = Factors(solver);
             let reused = fgmres(a, &precond, b, x, &control, self.max_reuse_iterations, None);
             stats.solve_s = t.elapsed().as_secs_f64();
-            // Otherwise refactorise (the solve below starts afresh from M⁻¹b).
+            // Otherwise refactorise (the solve below starts afresh from zero).
             if let Ok(s) = reused {
                 stats.iterations = s.iterations;
                 stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
                 return Ok(stats);
             }
         }
-        let t = Instant::now();
-        solver.factorize(a)?;
-        self.factorised = true;
-        self.num_factorisations += 1;
-        stats.setup_s = t.elapsed().as_secs_f64();
-        // FGMRES from zero with the new factors: what it returns depends on `a`
-        // and `b` only (a restart repeats it), and it converges in one or two
-        // iterations with double-precision factors, a few more with single ones.
-        let t = Instant::now();
-        x.fill(0.0);
-        let control = SolverControl {
-            rel_tol: self.tolerance,
-            abs_tol: 0.0,
-            max_iter: FRESH_FACTOR_ITERATIONS,
-        };
-        let fresh = fgmres(
-            a,
-            &Factors(solver),
-            b,
-            x,
-            &control,
-            FRESH_FACTOR_ITERATIONS,
-            None,
-        );
-        stats.solve_s += t.elapsed().as_secs_f64();
         let bnorm = crate::la::norm2(b).max(1e-300);
-        match fresh {
-            Ok(s) => {
-                stats.iterations = s.iterations;
-                stats.relative_residual = s.final_residual / bnorm;
-                Ok(stats)
+        let mut precision = self.factor_precision;
+        loop {
+            let t = Instant::now();
+            solver.precision = precision;
+            solver.factorize(a)?;
+            self.factorised = true;
+            self.num_factorisations += 1;
+            stats.setup_s += t.elapsed().as_secs_f64();
+            // FGMRES from zero with the new factors: what it returns depends on `a`
+            // and `b` only (a restart repeats it), and it converges in one or two
+            // iterations with double-precision factors, a few more with single ones.
+            let t = Instant::now();
+            x.fill(0.0);
+            let control = SolverControl {
+                rel_tol: self.tolerance,
+                abs_tol: 0.0,
+                max_iter: self.max_fresh_iterations,
+            };
+            let fresh = fgmres(
+                a,
+                &Factors(solver),
+                b,
+                x,
+                &control,
+                self.max_fresh_iterations,
+                None,
+            );
+            stats.solve_s += t.elapsed().as_secs_f64();
+            match fresh {
+                Ok(s) => {
+                    stats.iterations += s.iterations;
+                    stats.relative_residual = s.final_residual / bnorm;
+                    return Ok(stats);
+                }
+                // Single-precision factors too far from the matrix (its condition
+                // number near 1/ε₃₂): these factors, until the next factorisation,
+                // are double precision.
+                Err(e) if precision == FactorPrecision::Single => {
+                    stats.iterations += e.stats().iterations;
+                    precision = FactorPrecision::Double;
+                }
+                Err(e) => {
+                    return Err(StokesSolveError::Direct(DirectError::NotConverged {
+                        residual: e.stats().final_residual / bnorm,
+                        refinements: e.stats().iterations,
+                        tolerance: self.tolerance,
+                    }))
+                }
             }
-            Err(e) => Err(StokesSolveError::Direct(DirectError::NotConverged {
-                residual: e.stats().final_residual / bnorm,
-                refinements: e.stats().iterations,
-                tolerance: self.tolerance,
-            })),
         }
     }
 }
@@ -370,35 +385,44 @@ mod tests {
     use crate::mesh::periodic::PeriodicMap;
     use crate::mesh::{structured::box_mesh, BoxDomain, Point, QuadraticMesh};
 
+    /// A 4 × 2 × 4 box between walls at y = ±1, its upper half subdomain 2.
+    fn two_layer_box() -> (QuadraticMesh, StokesSpace) {
+        let d = BoxDomain::new(4.0, 2.0, 4.0);
+        let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
+        let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
+        let is_wall = |x: Point| (x[1].abs() - 1.0).abs() < 1e-12;
+        let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
+        (mesh, space)
+    }
+
+    /// Couette flow with walls moving at ∓1, viscosity 1 below y = 0 and `mu_high`
+    /// above: piecewise linear, exact in P2.
+    fn two_layer_couette(mu_high: f64) -> impl Fn(Point) -> [f64; 3] + Copy + Sync {
+        let tau = 2.0 / (1.0 + 1.0 / mu_high);
+        move |x: Point| {
+            let ux = if x[1] < 0.0 {
+                -1.0 + tau * (x[1] + 1.0)
+            } else {
+                1.0 - tau / mu_high * (1.0 - x[1])
+            };
+            [ux, 0.0, 0.0]
+        }
+    }
+
     /// Two-layer Couette flow (viscosities 1 and 100, interface on a mesh plane),
     /// exact in P2: single-precision factors reach the same accuracy as double
     /// ones through the double-precision FGMRES, and on a matrix that has moved
     /// on (a reused factorisation) as well.
     #[test]
     fn single_precision_factors_give_double_precision_solutions() {
-        let d = BoxDomain::new(4.0, 2.0, 4.0);
-        let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
-        let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
-        let is_wall = |x: Point| (x[1].abs() - 1.0).abs() < 1e-12;
-        let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
-        let exact = |mu_high: f64| {
-            let tau = 2.0 / (1.0 + 1.0 / mu_high);
-            move |x: Point| {
-                let ux = if x[1] < 0.0 {
-                    -1.0 + tau * (x[1] + 1.0)
-                } else {
-                    1.0 - tau / mu_high * (1.0 - x[1])
-                };
-                [ux, 0.0, 0.0]
-            }
-        };
+        let (mesh, space) = two_layer_box();
         let mut errors = Vec::new();
         for precision in [FactorPrecision::Double, FactorPrecision::Single] {
             let mut solver = StokesSolver::new(&space, StokesSolverKind::Direct, 1e-13);
             solver.factor_precision = precision;
             for mu_high in [100.0, 120.0] {
                 let mu = mesh.linear.per_subdomain([1.0, mu_high]);
-                let boundary = exact(mu_high);
+                let boundary = two_layer_couette(mu_high);
                 let problem = StokesProblem {
                     viscosity: &mu,
                     boundary: &boundary,
@@ -424,5 +448,28 @@ mod tests {
             assert_eq!(solver.num_factorisations, 1, "{precision:?}");
         }
         assert!(errors.iter().all(|&e| e < 1e-10), "{errors:?}");
+    }
+
+    /// Single-precision factors that do not reach the tolerance within the
+    /// iterations allowed (here one, where they need three or four) are redone in
+    /// double precision, and the solution is as exact as with double factors.
+    #[test]
+    fn single_precision_factors_that_fall_short_are_redone_in_double() {
+        let (mesh, space) = two_layer_box();
+        let exact = two_layer_couette(100.0);
+        let mu = mesh.linear.per_subdomain([1.0, 100.0]);
+        let problem = StokesProblem {
+            viscosity: &mu,
+            boundary: &exact,
+            body_force: None,
+            stress: None,
+        };
+        let mut solver = StokesSolver::new(&space, StokesSolverKind::Direct, 1e-12);
+        solver.factor_precision = FactorPrecision::Single;
+        solver.max_fresh_iterations = 1;
+        let (fields, stats) = solve_with(&mut solver, &space, &mesh, &problem).unwrap();
+        assert!(stats.relative_residual <= 1e-12, "{stats:?}");
+        assert_eq!(solver.num_factorisations, 2, "{stats:?}");
+        assert!(space.max_nodal_error(&fields.velocity, exact) < 1e-8);
     }
 }

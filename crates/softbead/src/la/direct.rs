@@ -172,9 +172,9 @@ impl SymmetricDirectSolver {
 
     /// Bytes held by the factor.
     pub fn memory_bytes(&self) -> usize {
-        let value_bytes = match self.precision {
-            FactorPrecision::Double => 8,
-            FactorPrecision::Single => 4,
+        let value_bytes = match self.factor {
+            FactorValues::Double(_) => 8,
+            FactorValues::Single(_) => 4,
         };
         self.symbolic.len_val() * value_bytes + (self.col_ptr.len() + self.row_idx.len()) * 4
     }
