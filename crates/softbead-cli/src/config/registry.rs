@@ -506,9 +506,9 @@ pub const KEYS: &[KeySpec] = &[
         kind: Kind::Choice(FACTOR_PRECISIONS),
         default: DefaultValue::Str("single"),
         unit: "-",
-        meaning: "precision of the direct solver's LDLT factors (single: half the memory and \
-                  time, a preconditioner of double-precision FGMRES, which reaches solver.rtol \
-                  either way)",
+        meaning: "precision of the direct solver's LDLT factors (single: about 40 % less memory \
+                  and time in the solves; FGMRES in double precision reaches solver.rtol either \
+                  way)",
         relations: &[],
     },
     KeySpec {

@@ -67,7 +67,8 @@ impl Colouring {
     }
 
     /// The cells of each colour (the cells of its blocks, in processing order).
-    pub fn cells_by_colour(&self) -> Vec<Vec<u32>> {
+    #[cfg(test)]
+    fn cells_by_colour(&self) -> Vec<Vec<u32>> {
         self.groups
             .iter()
             .map(|g| {

@@ -110,7 +110,7 @@ pub struct StokesSolver {
     pub max_fresh_iterations: usize,
     /// Numeric factorisations so far.
     pub num_factorisations: usize,
-    /// Precision of the direct path's factors (set before the first solve).
+    /// Precision of the direct path's factors.
     pub factor_precision: FactorPrecision,
 }
 
@@ -211,13 +211,11 @@ impl StokesSolver {
         if self.direct.is_none() {
             let (groups, num_groups) = space.unknown_groups();
             let perm = crate::la::ordering::nested_dissection(&space.pattern, &groups, num_groups);
-            let mut direct = SymmetricDirectSolver::analyse_with_ordering(
+            self.direct = Some(SymmetricDirectSolver::analyse_with_ordering(
                 Arc::clone(&space.pattern),
                 space.pivot_signs(),
                 perm,
-            )?;
-            direct.precision = self.factor_precision;
-            self.direct = Some(direct);
+            )?);
         }
         stats.analysis_s = t.elapsed().as_secs_f64();
         let solver = self.direct.as_mut().expect("analysed above");
@@ -242,8 +240,7 @@ impl StokesSolver {
         let mut precision = self.factor_precision;
         loop {
             let t = Instant::now();
-            solver.precision = precision;
-            solver.factorize(a)?;
+            solver.factorize_in(a, precision)?;
             self.factorised = true;
             self.num_factorisations += 1;
             stats.setup_s += t.elapsed().as_secs_f64();
@@ -381,33 +378,8 @@ impl LinearOperator for Factors<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fem::stokes::{PressureLevel, StokesProblem, StokesSpace};
-    use crate::mesh::periodic::PeriodicMap;
-    use crate::mesh::{structured::box_mesh, BoxDomain, Point, QuadraticMesh};
-
-    /// A 4 × 2 × 4 box between walls at y = ±1, its upper half subdomain 2.
-    fn two_layer_box() -> (QuadraticMesh, StokesSpace) {
-        let d = BoxDomain::new(4.0, 2.0, 4.0);
-        let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
-        let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
-        let is_wall = |x: Point| (x[1].abs() - 1.0).abs() < 1e-12;
-        let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
-        (mesh, space)
-    }
-
-    /// Couette flow with walls moving at ∓1, viscosity 1 below y = 0 and `mu_high`
-    /// above: piecewise linear, exact in P2.
-    fn two_layer_couette(mu_high: f64) -> impl Fn(Point) -> [f64; 3] + Copy + Sync {
-        let tau = 2.0 / (1.0 + 1.0 / mu_high);
-        move |x: Point| {
-            let ux = if x[1] < 0.0 {
-                -1.0 + tau * (x[1] + 1.0)
-            } else {
-                1.0 - tau / mu_high * (1.0 - x[1])
-            };
-            [ux, 0.0, 0.0]
-        }
-    }
+    use crate::fem::stokes::StokesProblem;
+    use crate::verification::stokes::{two_layer_box, two_layer_couette};
 
     /// Two-layer Couette flow (viscosities 1 and 100, interface on a mesh plane),
     /// exact in P2: single-precision factors reach the same accuracy as double

@@ -60,12 +60,7 @@ pub struct DirectStats {
     pub relative_residual: f64,
 }
 
-/// The precision the `LDLᵀ` factors are computed and stored in.
-///
-/// `Single` factorises a copy of the matrix rounded to `f32`: the factors are
-/// those of `A + δA` with `‖δA‖ ≈ ε₃₂ ‖A‖`, so `M⁻¹A = I + E` with
-/// `‖E‖ ≲ κ(A) ε₃₂`; refinement or FGMRES against the exact `A` in double precision
-/// removes `E` (mixed-precision refinement), at half the factor's memory traffic.
+/// The precision the `LDLᵀ` factors are computed and stored in (module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FactorPrecision {
@@ -91,10 +86,6 @@ pub struct SymmetricDirectSolver {
     symbolic: SymbolicCholesky<u32>,
     factor: FactorValues,
     factorised: bool,
-    /// Keep the factors in single precision (half the memory and memory traffic;
-    /// the solves are then a preconditioner of iterative refinement or a Krylov
-    /// method in double precision, see [`FactorPrecision`]).
-    pub precision: FactorPrecision,
     /// Relative residual at which refinement stops.
     pub tolerance: f64,
     /// Maximum refinement steps.
@@ -159,7 +150,6 @@ impl SymmetricDirectSolver {
             symbolic,
             factor: FactorValues::Double(Vec::new()),
             factorised: false,
-            precision: FactorPrecision::Double,
             tolerance: 1e-12,
             max_refinements: 10,
         })
@@ -181,6 +171,15 @@ impl SymmetricDirectSolver {
 
     /// Numeric factorisation of `matrix` (whose pattern must be the analysed one).
     pub fn factorize(&mut self, matrix: &CsrMatrix) -> Result<(), DirectError> {
+        self.factorize_in(matrix, FactorPrecision::Double)
+    }
+
+    /// [`Self::factorize`] with factors of the given precision.
+    pub fn factorize_in(
+        &mut self,
+        matrix: &CsrMatrix,
+        precision: FactorPrecision,
+    ) -> Result<(), DirectError> {
         assert!(
             Arc::ptr_eq(matrix.pattern(), &self.pattern) || **matrix.pattern() == *self.pattern
         );
@@ -195,23 +194,23 @@ impl SymmetricDirectSolver {
             })
             .collect();
         let scale = upper.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
-        self.factor = match self.precision {
+        // The old values' buffer is reused when the precision stays.
+        let old = std::mem::replace(&mut self.factor, FactorValues::Double(Vec::new()));
+        self.factor = match precision {
             FactorPrecision::Double => {
-                let mut values =
-                    match std::mem::replace(&mut self.factor, FactorValues::Double(Vec::new())) {
-                        FactorValues::Double(v) => v,
-                        FactorValues::Single(_) => Vec::new(),
-                    };
+                let mut values = match old {
+                    FactorValues::Double(v) => v,
+                    FactorValues::Single(_) => Vec::new(),
+                };
                 self.factorize_as(&upper, &mut values, 1e-10 * scale, 1e-13 * scale)?;
                 FactorValues::Double(values)
             }
             FactorPrecision::Single => {
+                let mut values = match old {
+                    FactorValues::Single(v) => v,
+                    FactorValues::Double(_) => Vec::new(),
+                };
                 let upper: Vec<f32> = upper.iter().map(|&v| v as f32).collect();
-                let mut values =
-                    match std::mem::replace(&mut self.factor, FactorValues::Double(Vec::new())) {
-                        FactorValues::Single(v) => v,
-                        FactorValues::Double(_) => Vec::new(),
-                    };
                 let scale = scale as f32;
                 self.factorize_as(&upper, &mut values, 1e-7 * scale, 1e-9 * scale)?;
                 FactorValues::Single(values)
@@ -273,15 +272,8 @@ impl SymmetricDirectSolver {
         if !self.factorised {
             return Err(DirectError::NotFactorised);
         }
-        let n = x.len();
-        let par = Par::rayon(0);
         match &self.factor {
-            FactorValues::Double(values) => {
-                let ldlt = LdltRef::new(&self.symbolic, values);
-                let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(1, par));
-                let rhs = MatMut::from_column_major_slice_mut(x, n, 1);
-                ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
-            }
+            FactorValues::Double(values) => self.solve_with(values, x),
             FactorValues::Single(values) => {
                 // Scaled so that no entry under- or overflows in f32.
                 let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -289,16 +281,26 @@ impl SymmetricDirectSolver {
                     return Ok(());
                 }
                 let mut y: Vec<f32> = x.iter().map(|&v| (v / scale) as f32).collect();
-                let ldlt = LdltRef::new(&self.symbolic, values);
-                let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<f32>(1, par));
-                let rhs = MatMut::from_column_major_slice_mut(&mut y, n, 1);
-                ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+                self.solve_with(values, &mut y);
                 for (xi, yi) in x.iter_mut().zip(&y) {
                     *xi = f64::from(*yi) * scale;
                 }
             }
         }
         Ok(())
+    }
+
+    /// `x ← (LDLᵀ)⁻¹ x` with the factor values `values`, in their precision.
+    fn solve_with<T: faer::traits::ComplexField<Real = T> + Copy>(
+        &self,
+        values: &[T],
+        x: &mut [T],
+    ) {
+        let par = Par::rayon(0);
+        let ldlt = LdltRef::new(&self.symbolic, values);
+        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<T>(1, par));
+        let rhs = MatMut::from_column_major_slice_mut(x, x.len(), 1);
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
     }
 
     /// Solves `A x = b` with iterative refinement against `a` (the factorised

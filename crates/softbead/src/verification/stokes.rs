@@ -107,21 +107,9 @@ pub fn couette() -> Vec<Check> {
     }
 
     // Two layers, ratio 100, interface on the mesh plane y = 0.
-    let d = BoxDomain::new(4.0, 2.0, 4.0);
-    let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
-    let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
-    let space = StokesSpace::new(&mesh, &periodic, is_wall(2.0), PressureLevel::Pin);
-    let (mu_low, mu_high) = (1.0, 100.0);
-    let mu = mesh.linear.per_subdomain([mu_low, mu_high]);
-    let tau = 2.0 / (1.0 / mu_low + 1.0 / mu_high);
-    let layered = move |x: Point| {
-        let ux = if x[1] < 0.0 {
-            -1.0 + tau / mu_low * (x[1] + 1.0)
-        } else {
-            1.0 - tau / mu_high * (1.0 - x[1])
-        };
-        [ux, 0.0, 0.0]
-    };
+    let (mesh, space) = two_layer_box();
+    let mu = mesh.linear.per_subdomain([1.0, 100.0]);
+    let layered = two_layer_couette(100.0);
     match solve_stokes(
         &space,
         &mesh,
@@ -139,6 +127,32 @@ pub fn couette() -> Vec<Check> {
         Err(e) => out.push(failed("couette/two-layer-ratio-100", e)),
     }
     out
+}
+
+/// A 4 × 2 × 4 box of 4 × 4 × 4 hexahedra (6 tetrahedra each) between walls at
+/// y = ±1, its upper half subdomain 2, and its Stokes space.
+pub(crate) fn two_layer_box() -> (QuadraticMesh, StokesSpace) {
+    let d = BoxDomain::new(4.0, 2.0, 4.0);
+    let mesh = QuadraticMesh::straight(box_mesh(d, [4, 4, 4], |p| p[1] > 0.0));
+    let periodic = PeriodicMap::new(&mesh.linear).expect("structured faces match");
+    let is_wall = |x: Point| (x[1].abs() - 1.0).abs() < 1e-9;
+    let space = StokesSpace::new(&mesh, &periodic, is_wall, PressureLevel::Pin);
+    (mesh, space)
+}
+
+/// Couette flow in [`two_layer_box`] (walls moving at ∓1), viscosity 1 below
+/// y = 0 and `mu_high` above: piecewise linear, exact in P2. The shear stress
+/// `τ = 2/(1 + 1/mu_high)` is continuous across the interface.
+pub(crate) fn two_layer_couette(mu_high: f64) -> impl Fn(Point) -> [f64; 3] + Copy + Sync {
+    let tau = 2.0 / (1.0 + 1.0 / mu_high);
+    move |x: Point| {
+        let ux = if x[1] < 0.0 {
+            -1.0 + tau * (x[1] + 1.0)
+        } else {
+            1.0 - tau / mu_high * (1.0 - x[1])
+        };
+        [ux, 0.0, 0.0]
+    }
 }
 
 /// A check that could not be computed.
