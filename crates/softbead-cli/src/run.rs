@@ -10,20 +10,17 @@
 //! "running". An output due at a step that ended in a remesh waits one step,
 //! for the flow on the new mesh (the file records its actual strain).
 //!
-//! **Restarts are exact.** The Stokes factorisation is renewed at the same
-//! steps as the checkpoints (`Parameters::refactor_every =
-//! run.checkpoint_every`), so a run resumed from a checkpoint repeats the
-//! uninterrupted run bit for bit: `resume` cuts `series.csv` back to the
-//! checkpoint's step and computes the later steps again. A finished run is
-//! resumed from its last checkpoint in the same way (e.g. to go on to a larger
-//! `run.strain`).
+//! **Restarts are exact.** The state keeps what the Stokes solver carries from
+//! step to step (`State::stokes_history`: its last two solutions and the
+//! geometry its factors were made from), and a resumed run factorises that
+//! same matrix again, so it repeats the uninterrupted run bit for bit from any
+//! checkpoint: `resume` cuts `series.csv` back to the checkpoint's step and
+//! computes the later steps again. A finished run is resumed from its last
+//! checkpoint in the same way (e.g. to go on to a larger `run.strain`).
 //!
 //! **Signals.** On SIGINT or SIGTERM the current step is finished, a
 //! checkpoint of it is written (so no work is lost) and the program exits with
-//! code 130; a second signal stops at once. A checkpoint between the regular
-//! ones continues correctly, but agrees with an uninterrupted run only to the
-//! Stokes solver's tolerance (the factorisation history differs), which the
-//! checkpoint and the summary record as `exact_restart: false`.
+//! code 130; a second signal stops at once.
 //!
 //! **Numerical safety** ([`softbead::sim::safety`], [`crate::safety`]): every
 //! step is checked (finite fields, B positive definite, no inverted cell,
@@ -95,7 +92,9 @@ pub struct ResumeArgs {
     /// The run directory.
     dir: PathBuf,
     /// Change a `[run]` key that does not alter the computed steps:
-    /// run.strain, run.output_every, run.steady_tolerance, run.stop_when_steady.
+    /// run.strain, run.output_every, run.checkpoint_every, run.steady_tolerance,
+    /// run.stop_when_steady (and the safety limits: run.max_volume_drift,
+    /// run.max_dt_halvings, run.max_memory_gb).
     #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
     set: Vec<String>,
     /// Print nothing but errors.
@@ -104,9 +103,10 @@ pub struct ResumeArgs {
 }
 
 /// The keys `resume --set` may change.
-pub const RESUMABLE_KEYS: [&str; 7] = [
+pub const RESUMABLE_KEYS: [&str; 8] = [
     "run.strain",
     "run.output_every",
+    "run.checkpoint_every",
     "run.steady_tolerance",
     "run.stop_when_steady",
     "run.max_volume_drift",
@@ -150,7 +150,6 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
         stokes_solver,
         factor_precision: config.solver.factor_precision,
         rtol: config.solver.rtol,
-        refactor_every: u64::from(config.run.checkpoint_every),
         ..Parameters::default()
     })
 }
@@ -341,7 +340,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
     );
     driver.setup_s = started.elapsed().as_secs_f64();
     driver.memory = memory_json(Some(&from_config), &from_mesh, &driver.config);
-    driver.checkpoint(true)?;
+    driver.checkpoint()?;
     driver.run(total)
 }
 
@@ -416,8 +415,9 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
     ));
     if !checkpoint.progress.exact_restart {
         progress.note(
-            "note: this checkpoint was written on an interrupt between the regular ones: the \
-             continuation agrees with an uninterrupted run to the solver tolerance, not bit for bit",
+            "note: this checkpoint was written by an earlier version on an interrupt between the \
+             regular ones: the continuation agrees with an uninterrupted run to the solver \
+             tolerance, not bit for bit",
         );
     }
     if (total as f64 * dt - config.run.strain).abs() > 1e-9 * config.run.strain {
@@ -667,7 +667,7 @@ impl Driver {
                 }
             }
             if s % checkpoint_every == 0 {
-                self.checkpoint(true)?;
+                self.checkpoint()?;
             }
             self.progress
                 .step(s, row.strain, row.deformation, row.theta_deg);
@@ -678,7 +678,7 @@ impl Driver {
         let s = self.step_number();
         if status == Status::Interrupted {
             if self.last_checkpoint.0 != s {
-                self.checkpoint(false)?;
+                self.checkpoint()?;
             }
             self.plots();
         } else if s > 0 && self.outputs.fields.last().map(|e| e.strain) != Some(self.strain()) {
@@ -748,10 +748,10 @@ impl Driver {
     }
 
     /// Writes `checkpoint.json` for the current state, then a "running" summary.
-    fn checkpoint(&mut self, exact_restart: bool) -> Result<(), CliError> {
+    fn checkpoint(&mut self) -> Result<(), CliError> {
         let book = Bookkeeping {
             step: self.step_number(),
-            exact_restart,
+            exact_restart: true,
             fields: self.outputs.fields.clone(),
             surface: self.outputs.surface.clone(),
             times: serde_json::to_value(self.sim.times).expect("stage times serialise"),
@@ -761,7 +761,7 @@ impl Driver {
             recoveries: self.recoveries.clone(),
         };
         rundir::write_checkpoint(&self.dir, &book, &self.sim.params, &self.sim.state)?;
-        self.last_checkpoint = (book.step, exact_restart);
+        self.last_checkpoint = (book.step, book.exact_restart);
         self.write_summary(Status::Running, None)
     }
 
@@ -989,7 +989,6 @@ mod tests {
         );
         let p = parameters(&config::resolve("", BUILT_IN_SOURCE, &[]).unwrap()).unwrap();
         assert_eq!(p.liquid, Liquid::Newtonian);
-        assert_eq!(p.refactor_every, 25);
         assert_eq!(p.mesh.at_particle, 0.2);
         assert_eq!(p.stokes_solver, StokesSolverKind::Auto);
     }

@@ -523,10 +523,11 @@ pub const CHECKPOINT_VERSION: u32 = 1;
 pub struct Bookkeeping {
     /// Steps taken (= `state.step`; rows of `series.csv` to keep).
     pub step: u64,
-    /// Whether the step is a multiple of `run.checkpoint_every` (a forced
-    /// Stokes refactorisation follows it), so that a resumed run repeats an
-    /// uninterrupted one bit for bit. Checkpoints written on a signal between
-    /// those steps continue correctly, to the solver tolerance.
+    /// Whether a resumed run repeats an uninterrupted one bit for bit: always
+    /// now that the state keeps the Stokes solver's history
+    /// (`State::stokes_history`); `false` only in checkpoints that older
+    /// versions wrote on a signal between the regular ones (they continue
+    /// correctly, to the solver tolerance).
     pub exact_restart: bool,
     /// Volume outputs written up to the checkpoint.
     pub fields: Vec<OutputEntry>,

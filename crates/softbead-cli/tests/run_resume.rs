@@ -1,7 +1,8 @@
 //! Checkpoints and `softbead resume`: a run stopped and resumed writes the
 //! same `series.csv` (byte for byte) and fields as an uninterrupted run; a
-//! signal ends a run cleanly with a checkpoint; a failed step exits 1 with
-//! the step, the strain and the cause, and keeps the last checkpoint.
+//! signal ends a run cleanly with a checkpoint, from which it also resumes bit
+//! for bit; a failed step exits 1 with the step, the strain and the cause, and
+//! keeps the last checkpoint.
 
 mod run_support;
 
@@ -14,13 +15,20 @@ fn a_resumed_run_repeats_the_uninterrupted_one_bit_for_bit() {
     let straight = dir.join("straight");
     let resumed = dir.join("resumed");
     expect_code(&run_tiny(&straight, &["--set", "run.strain=0.2"]), 0);
-    // Stop at strain 0.1 (step 5; the last checkpoint is at step 4), then go on.
-    expect_code(&run_tiny(&resumed, &["--set", "run.strain=0.1"]), 0);
+    // Stop at strain 0.1 (step 5) with checkpoints every 3 steps (the last at
+    // step 3, off the straight run's cadence of 4), then go on at that cadence.
+    expect_code(
+        &run_tiny(
+            &resumed,
+            &["--set", "run.strain=0.1", "--set", "run.checkpoint_every=3"],
+        ),
+        0,
+    );
     assert_eq!(series_rows(&resumed).1.len(), 5);
     let result = softbead()
         .args(["resume", "--quiet"])
         .arg(&resumed)
-        .args(["--set", "run.strain=0.2"])
+        .args(["--set", "run.strain=0.2", "--set", "run.checkpoint_every=4"])
         .output()
         .unwrap();
     expect_code(&result, 0);
@@ -118,10 +126,9 @@ fn sigint_finishes_the_step_writes_a_checkpoint_and_resume_completes() {
         serde_json::from_str(&read(&out.join("checkpoint.json"))).unwrap();
     assert_eq!(checkpoint["progress"]["step"].as_u64(), Some(steps));
     assert_eq!(s["checkpoint"]["step"].as_u64(), Some(steps));
-    assert_eq!(
-        s["checkpoint"]["exact_restart"].as_bool(),
-        Some(steps % 4 == 0)
-    );
+    // Every checkpoint is exact, also one between the regular ones (every 4
+    // steps in the tiny case).
+    assert_eq!(s["checkpoint"]["exact_restart"].as_bool(), Some(true));
 
     let result = softbead()
         .args(["resume", "--quiet"])
@@ -134,6 +141,13 @@ fn sigint_finishes_the_step_writes_a_checkpoint_and_resume_completes() {
     let s = summary(&out);
     assert_eq!(s["status"], "finished");
     assert_eq!(s["steps"], 50);
+    let straight = dir.join("straight");
+    expect_code(&run_tiny(&straight, &["--set", "run.strain=1.0"]), 0);
+    assert_eq!(
+        read(&straight.join("series.csv")),
+        read(&out.join("series.csv")),
+        "resumed from step {steps}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 

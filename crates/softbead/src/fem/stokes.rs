@@ -25,6 +25,7 @@ use super::quadrature::Quadrature;
 use crate::la::{CsrMatrix, SparsityPattern};
 use crate::mesh::{periodic::PeriodicMap, Point, QuadraticMesh, Subdomain};
 use crate::physics::tensor::Sym3;
+use rayon::prelude::*;
 use std::sync::Arc;
 
 /// Marker for a velocity dof with a prescribed value.
@@ -61,7 +62,28 @@ pub struct StokesSpace {
     pub colouring: Colouring,
     /// Sparsity of the saddle-point matrix.
     pub pattern: Arc<SparsityPattern>,
+    /// Where each cell's local matrix lands in the pattern ([`CellScatter`]).
+    scatter: Vec<CellScatter>,
 }
+
+/// Where one cell's local saddle-point matrix lands in the system's pattern,
+/// found once per mesh by searching the pattern and used by every assembly.
+///
+/// The three rows of a velocity node share one column list, and the three columns
+/// of a node are adjacent, so one offset per node pair locates nine entries.
+/// [`NOT_ASSEMBLED`] marks a prescribed node or the pinned pressure.
+#[derive(Clone)]
+struct CellScatter {
+    /// `[i][j]`: offset of node `j`'s first column within the rows of node `i`.
+    velocity: [[u32; P2_NODES]; P2_NODES],
+    /// `[i][k]`: offset of pressure `k`'s column within the rows of node `i`.
+    gradient: [[u32; 4]; P2_NODES],
+    /// `[i][k]`: position of the entry (pressure `k`, node `i`'s first column).
+    divergence: [[u32; 4]; P2_NODES],
+}
+
+/// Marks an entry of [`CellScatter`] that is not assembled.
+const NOT_ASSEMBLED: u32 = u32::MAX;
 
 impl StokesSpace {
     /// Builds the spaces on `mesh`; velocity nodes at which `is_dirichlet(x)` holds
@@ -97,7 +119,7 @@ impl StokesSpace {
             num_free_nodes,
             &pressure,
         ));
-        StokesSpace {
+        let mut space = StokesSpace {
             velocity,
             node_dof,
             pressure,
@@ -108,7 +130,58 @@ impl StokesSpace {
             pressure_level,
             colouring,
             pattern,
-        }
+            scatter: Vec::new(),
+        };
+        space.scatter = space.cell_scatter();
+        space
+    }
+
+    /// The [`CellScatter`] of every cell.
+    fn cell_scatter(&self) -> Vec<CellScatter> {
+        let pattern = self.pattern.as_ref();
+        assert!(
+            u32::try_from(pattern.nnz()).is_ok(),
+            "matrix too large for u32 positions"
+        );
+        let row_ptr = pattern.row_ptr();
+        let nu = self.num_velocity_unknowns();
+        let pinned = self.pinned_unknown();
+        let position = |i: usize, j: usize| {
+            pattern.position(i, j as u32).expect("entry in the pattern") as u32
+        };
+        (0..self.velocity.num_cells())
+            .into_par_iter()
+            .map(|c| {
+                let row = |i: usize| match self.velocity_block[self.velocity.cell(c)[i] as usize] {
+                    FIXED => None,
+                    b => Some(3 * b as usize),
+                };
+                let prow: [Option<usize>; 4] = std::array::from_fn(|k| {
+                    Some(nu + self.pressure.cell(c)[k] as usize).filter(|&r| Some(r) != pinned)
+                });
+                let mut s = CellScatter {
+                    velocity: [[NOT_ASSEMBLED; P2_NODES]; P2_NODES],
+                    gradient: [[NOT_ASSEMBLED; 4]; P2_NODES],
+                    divergence: [[NOT_ASSEMBLED; 4]; P2_NODES],
+                };
+                for i in 0..P2_NODES {
+                    let Some(ri) = row(i) else { continue };
+                    let in_row = |col: usize| position(ri, col) - row_ptr[ri] as u32;
+                    for j in 0..P2_NODES {
+                        if let Some(cj) = row(j) {
+                            s.velocity[i][j] = in_row(cj);
+                        }
+                    }
+                    for (k, pk) in prow.iter().enumerate() {
+                        if let Some(pk) = *pk {
+                            s.gradient[i][k] = in_row(pk);
+                            s.divergence[i][k] = position(pk, ri);
+                        }
+                    }
+                }
+                s
+            })
+            .collect()
     }
 
     /// Number of velocity unknowns in the system.
@@ -480,39 +553,34 @@ pub fn assemble_stokes(
         if !sink.has_matrix() {
             return;
         }
-        // Matrix: the three rows of a velocity node share one column list, and
-        // the three columns of a node are adjacent, so one search per node pair
-        // (and per node–pressure pair) locates nine (three) entries.
-        let pattern = space.pattern.as_ref();
-        let row_ptr = pattern.row_ptr();
+        let scatter = &space.scatter[c];
+        let row_ptr = space.pattern.row_ptr();
         for i in 0..P2_NODES {
             let ri = rows[3 * i];
             if ri == usize::MAX {
                 continue;
             }
             for j in 0..P2_NODES {
-                let cj = rows[3 * j];
-                if cj == usize::MAX {
+                let offset = scatter.velocity[i][j];
+                if offset == NOT_ASSEMBLED {
                     continue;
                 }
-                let offset = pattern.position(ri, cj as u32).expect("in pattern") - row_ptr[ri];
                 for a in 0..3 {
-                    let base = row_ptr[ri + a] + offset;
+                    let base = row_ptr[ri + a] + offset as usize;
                     for b in 0..3 {
                         sink.add_at(base + b, local.a[3 * i + a][3 * j + b]);
                     }
                 }
             }
             for k in 0..4 {
-                if Some(prow[k]) == pinned {
+                let offset = scatter.gradient[i][k];
+                if offset == NOT_ASSEMBLED {
                     continue;
                 }
-                let offset =
-                    pattern.position(ri, prow[k] as u32).expect("in pattern") - row_ptr[ri];
                 for a in 0..3 {
-                    sink.add_at(row_ptr[ri + a] + offset, local.b[k][3 * i + a]);
+                    sink.add_at(row_ptr[ri + a] + offset as usize, local.b[k][3 * i + a]);
                 }
-                let pos = pattern.position(prow[k], ri as u32).expect("in pattern");
+                let pos = scatter.divergence[i][k] as usize;
                 for a in 0..3 {
                     sink.add_at(pos + a, local.b[k][3 * i + a]);
                 }

@@ -89,18 +89,45 @@ pub struct StokesSolveStats {
     pub relative_residual: f64,
 }
 
+/// Default of [`StokesSolver::refactor_after_extra_iterations`]. Renewing the
+/// factors once the old ones have cost as many extra iterations as a
+/// factorisation costs keeps the total within twice the best renewal
+/// schedule's (the rent-or-buy bound); a single-precision factorisation costs
+/// 10–20 FGMRES iterations with its factors (each a pair of triangular solves
+/// and a product with the matrix) at 22k–123k dofs, and of the budgets 10 and
+/// 20, 10 was the faster over the reference case's start-up (docs/BENCHMARKS.md).
+pub const DEFAULT_REFACTOR_AFTER_EXTRA_ITERATIONS: usize = 10;
+
+/// What a direct solver carries from one solve to the next besides its factors:
+/// with the matrix the factors were made from, enough to rebuild it exactly
+/// ([`StokesSolver::rebuild`]), so that a time loop restarted from a checkpoint
+/// repeats the same iterates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SolverMemory {
+    /// Precision of the current factors (single-precision factors may have been
+    /// redone in double).
+    pub factor_precision: FactorPrecision,
+    /// FGMRES iterations of the first solve with them.
+    pub fresh_iterations: usize,
+    /// Iterations beyond `fresh_iterations` summed over the solves since.
+    pub extra_iterations: usize,
+}
+
 /// A Stokes solver bound to one [`StokesSpace`] (one sparsity pattern).
 ///
 /// The direct path keeps its factorisation between solves: a new matrix of the
 /// same pattern (the next time step on a slightly moved mesh) is first solved by
 /// FGMRES preconditioned with the old factors (from the given `x`), and
-/// refactorised only when that does not converge within
-/// [`StokesSolver::max_reuse_iterations`].
+/// refactorised when asked to, when the old factors have cost about a
+/// factorisation's worth of extra iterations
+/// ([`StokesSolver::refactor_after_extra_iterations`]), or when FGMRES does not
+/// converge within [`StokesSolver::max_reuse_iterations`].
 pub struct StokesSolver {
     kind: StokesSolverKind,
     direct: Option<SymmetricDirectSolver>,
     iterative: Option<IterativePreconditioner>,
-    factorised: bool,
+    /// Precision of the current factors (`None` before the first factorisation).
+    factors: Option<FactorPrecision>,
     /// Relative residual requested.
     pub tolerance: f64,
     /// FGMRES iterations allowed with an old factorisation before refactorising.
@@ -108,6 +135,15 @@ pub struct StokesSolver {
     /// FGMRES iterations allowed with fresh factors (beyond them, single-precision
     /// factors are redone in double precision, and double ones fail).
     pub max_fresh_iterations: usize,
+    /// Renew the factorisation once the solves with the current factors have
+    /// needed this many FGMRES iterations more than the first solve after it
+    /// (see [`StokesSolver::solve`]); `usize::MAX` renews only on request or when
+    /// a solve does not converge.
+    pub refactor_after_extra_iterations: usize,
+    /// Iterations of the first solve with the current factors.
+    fresh_iterations: usize,
+    /// Iterations beyond `fresh_iterations` summed over the solves since.
+    extra_iterations: usize,
     /// Numeric factorisations so far.
     pub num_factorisations: usize,
     /// Precision of the direct path's factors.
@@ -128,10 +164,13 @@ impl StokesSolver {
             kind,
             direct: None,
             iterative: None,
-            factorised: false,
+            factors: None,
             tolerance,
             max_reuse_iterations: 12,
             max_fresh_iterations: 30,
+            refactor_after_extra_iterations: DEFAULT_REFACTOR_AFTER_EXTRA_ITERATIONS,
+            fresh_iterations: 0,
+            extra_iterations: 0,
             num_factorisations: 0,
             factor_precision: FactorPrecision::Double,
         }
@@ -167,10 +206,66 @@ impl StokesSolver {
         t.elapsed().as_secs_f64()
     }
 
+    /// The direct path's symbolic analysis of `space`'s pattern (once).
+    fn analyse(&mut self, space: &StokesSpace) -> Result<(), DirectError> {
+        if self.direct.is_none() {
+            let (groups, num_groups) = space.unknown_groups();
+            let perm = crate::la::ordering::nested_dissection(&space.pattern, &groups, num_groups);
+            self.direct = Some(SymmetricDirectSolver::analyse_with_ordering(
+                Arc::clone(&space.pattern),
+                space.pivot_signs(),
+                perm,
+            )?);
+        }
+        Ok(())
+    }
+
+    /// The direct path's memory, once it has factors (`None` before, and always
+    /// for the iterative path).
+    pub fn memory(&self) -> Option<SolverMemory> {
+        self.factors.map(|factor_precision| SolverMemory {
+            factor_precision,
+            fresh_iterations: self.fresh_iterations,
+            extra_iterations: self.extra_iterations,
+        })
+    }
+
+    /// Puts a fresh solver back where one with `memory` stood: factorises `a`
+    /// (the matrix its factors were made from) in the remembered precision and
+    /// takes over the iteration counts. Returns the set-up time in seconds.
+    pub fn rebuild(
+        &mut self,
+        space: &StokesSpace,
+        a: &CsrMatrix,
+        memory: &SolverMemory,
+    ) -> Result<f64, StokesSolveError> {
+        if self.kind != StokesSolverKind::Direct {
+            return Ok(0.0);
+        }
+        let t = Instant::now();
+        self.analyse(space)?;
+        let solver = self.direct.as_mut().expect("analysed above");
+        solver.factorize_in(a, memory.factor_precision)?;
+        self.factors = Some(memory.factor_precision);
+        self.num_factorisations += 1;
+        self.fresh_iterations = memory.fresh_iterations;
+        self.extra_iterations = memory.extra_iterations;
+        Ok(t.elapsed().as_secs_f64())
+    }
+
     /// Solves `A x = b` for the saddle-point matrix `a` of `space`; with
-    /// `refactorise` the factorisation is renewed whatever the reuse would give
-    /// (time loops do so at fixed steps, so that a restart repeats the same
-    /// sequence of factorisations).
+    /// `refactorise` the direct path's factorisation is renewed whatever the
+    /// reuse would give (the iterative path's preconditioner is renewed by
+    /// [`StokesSolver::update_preconditioner`]).
+    ///
+    /// Otherwise the direct path renews it by an amortisation rule: the old
+    /// factors of a slowly changing matrix need more FGMRES iterations from step
+    /// to step, and once the iterations they needed beyond the first solve's
+    /// add up to [`StokesSolver::refactor_after_extra_iterations`] (about what
+    /// one factorisation costs in iterations), the next solve refactorises. The
+    /// rule reads iteration counts only, so a solver rebuilt from its
+    /// [`StokesSolver::memory`] ([`StokesSolver::rebuild`]) goes on as the
+    /// original would have.
     pub fn solve(
         &mut self,
         space: &StokesSpace,
@@ -208,18 +303,11 @@ impl StokesSolver {
             };
         }
         let t = Instant::now();
-        if self.direct.is_none() {
-            let (groups, num_groups) = space.unknown_groups();
-            let perm = crate::la::ordering::nested_dissection(&space.pattern, &groups, num_groups);
-            self.direct = Some(SymmetricDirectSolver::analyse_with_ordering(
-                Arc::clone(&space.pattern),
-                space.pivot_signs(),
-                perm,
-            )?);
-        }
+        self.analyse(space)?;
         stats.analysis_s = t.elapsed().as_secs_f64();
         let solver = self.direct.as_mut().expect("analysed above");
-        if self.factorised && !refactorise {
+        let worn_out = self.extra_iterations >= self.refactor_after_extra_iterations;
+        if self.factors.is_some() && !refactorise && !worn_out {
             let t = Instant::now();
             let control = SolverControl {
                 rel_tol: self.tolerance,
@@ -231,6 +319,7 @@ impl StokesSolver {
             stats.solve_s = t.elapsed().as_secs_f64();
             // Otherwise refactorise (the solve below starts afresh from zero).
             if let Ok(s) = reused {
+                self.extra_iterations += s.iterations.saturating_sub(self.fresh_iterations);
                 stats.iterations = s.iterations;
                 stats.relative_residual = s.final_residual / crate::la::norm2(b).max(1e-300);
                 return Ok(stats);
@@ -241,7 +330,7 @@ impl StokesSolver {
         loop {
             let t = Instant::now();
             solver.factorize_in(a, precision)?;
-            self.factorised = true;
+            self.factors = Some(precision);
             self.num_factorisations += 1;
             stats.setup_s += t.elapsed().as_secs_f64();
             // FGMRES from zero with the new factors: what it returns depends on `a`
@@ -266,6 +355,8 @@ impl StokesSolver {
             stats.solve_s += t.elapsed().as_secs_f64();
             match fresh {
                 Ok(s) => {
+                    self.fresh_iterations = s.iterations;
+                    self.extra_iterations = 0;
                     stats.iterations += s.iterations;
                     stats.relative_residual = s.final_residual / bnorm;
                     return Ok(stats);
@@ -443,5 +534,56 @@ mod tests {
         assert!(stats.relative_residual <= 1e-12, "{stats:?}");
         assert_eq!(solver.num_factorisations, 2, "{stats:?}");
         assert!(space.max_nodal_error(&fields.velocity, exact) < 1e-8);
+    }
+
+    /// The amortisation rule: a matrix drifting away from its factorised one
+    /// (two-layer Couette flow with the viscosity of each cell scaled by
+    /// `1 + k·s_c/4`, `s_c` in [0, 1) fixed per cell, k = 0…8) costs the old
+    /// factors more iterations from solve to solve; with a budget of 4 extra
+    /// iterations they are renewed on the way, without one only the first
+    /// factorisation is made, and every solve reaches its tolerance either way.
+    #[test]
+    fn worn_out_factors_are_renewed_after_their_budget_of_extra_iterations() {
+        use crate::fem::stokes::{assemble_stokes, StokesQuadrature};
+        let (mesh, space) = two_layer_box();
+        let q = StokesQuadrature::default();
+        let layers = mesh.linear.per_subdomain([1.0, 100.0]);
+        let exact = two_layer_couette(100.0);
+        let mut counts = Vec::new();
+        for budget in [4, usize::MAX] {
+            let mut solver = StokesSolver::new(&space, StokesSolverKind::Direct, 1e-10);
+            solver.refactor_after_extra_iterations = budget;
+            solver.max_reuse_iterations = 100;
+            let mut iterations = Vec::new();
+            for k in 0..9 {
+                let mu: Vec<f64> = layers
+                    .iter()
+                    .enumerate()
+                    .map(|(c, m)| {
+                        let s = ((c * 2_654_435_761) % 1000) as f64 / 1000.0;
+                        m * (1.0 + 0.25 * k as f64 * s)
+                    })
+                    .collect();
+                let problem = StokesProblem {
+                    viscosity: &mu,
+                    boundary: &exact,
+                    body_force: None,
+                    stress: None,
+                };
+                let mut a = CsrMatrix::zeros(space.pattern.clone());
+                let mut b = vec![0.0; space.num_unknowns()];
+                assemble_stokes(&space, &mesh, &problem, &q, Some(&mut a), &mut b);
+                let mut x = vec![0.0; space.num_unknowns()];
+                let stats = solver.solve(&space, &a, &b, &mut x, false).unwrap();
+                assert!(stats.relative_residual <= 1e-10, "{stats:?}");
+                iterations.push(stats.iterations);
+            }
+            counts.push((solver.num_factorisations, iterations));
+        }
+        // Old factors cost more iterations as the matrix drifts.
+        let kept = &counts[1].1;
+        assert!(kept[8] >= kept[1] + 4, "{counts:?}");
+        assert!(counts[0].0 > 1, "{counts:?}");
+        assert_eq!(counts[1].0, 1, "{counts:?}");
     }
 }

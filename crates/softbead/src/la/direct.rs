@@ -296,7 +296,10 @@ impl SymmetricDirectSolver {
         values: &[T],
         x: &mut [T],
     ) {
-        let par = Par::rayon(0);
+        // One thread: a single right-hand side's triangular solves are bound by
+        // memory traffic, and splitting them costs more in synchronisation than
+        // the second core adds (measured: 10–14 % faster on one thread).
+        let par = Par::Seq;
         let ldlt = LdltRef::new(&self.symbolic, values);
         let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<T>(1, par));
         let rhs = MatMut::from_column_major_slice_mut(x, x.len(), 1);

@@ -36,7 +36,7 @@ mod step;
 pub use safety::{Cause, Recovery, SafeStep, SafetyPolicy, StepFailure};
 pub use step::{Simulation, SimulationError, StageTimes, StepReport};
 
-use crate::fem::stokes_solver::StokesSolverKind;
+use crate::fem::stokes_solver::{SolverMemory, StokesSolverKind};
 use crate::la::direct::FactorPrecision;
 use crate::mesh::mesher::MeshSizes;
 use crate::mesh::{Point, QuadraticMesh};
@@ -96,9 +96,6 @@ pub struct Parameters {
     pub factor_precision: FactorPrecision,
     /// Relative residual of the Stokes solves.
     pub rtol: f64,
-    /// Steps between forced Stokes refactorisations (checkpoints fall on multiples
-    /// of it, so a restart repeats the same factorisations).
-    pub refactor_every: u64,
 }
 
 impl Parameters {
@@ -139,7 +136,6 @@ impl Default for Parameters {
             stokes_solver: StokesSolverKind::Auto,
             factor_precision: FactorPrecision::Single,
             rtol: 1e-8,
-            refactor_every: 25,
         }
     }
 }
@@ -176,4 +172,29 @@ pub struct State {
     /// kept, which then use `mesh.remesh_quality` alone).
     #[serde(default)]
     pub fresh_relative_det_j: Option<f64>,
+    /// What the Stokes solver carries from step to step on the current mesh
+    /// (`None` at the start, after a remesh, and in checkpoints written before
+    /// it was kept: the next solve then starts afresh).
+    #[serde(default)]
+    pub stokes_history: Option<StokesHistory>,
+}
+
+/// The Stokes solver's past on the current mesh: the last solutions (the next
+/// step's initial guess) and the geometry and step length its factors were made
+/// from, so that a simulation rebuilt from a saved state
+/// ([`Simulation::from_state`]) refactorises the same matrix and goes on bit
+/// for bit, whichever step it was saved at.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StokesHistory {
+    /// The last solution.
+    pub last_solution: Vec<f64>,
+    /// The one before it.
+    pub previous_solution: Option<Vec<f64>>,
+    /// The direct solver's counts and precision (`None` for the iterative path).
+    pub solver: Option<SolverMemory>,
+    /// Positions of the geometry nodes (vertices, then edge nodes) when the
+    /// factors or the preconditioner were made.
+    pub factorised_nodes: Vec<Point>,
+    /// The (sub-)step length then (the particle's viscosity is `G_p Δt + η_a`).
+    pub factorised_dt: f64,
 }

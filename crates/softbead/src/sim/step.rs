@@ -1,7 +1,7 @@
 //! The simulation object: the state plus everything derived from its mesh
 //! (dofmaps, patterns, symbolic factorisations), and the time step.
 
-use super::{Liquid, Parameters, State};
+use super::{Liquid, Parameters, State, StokesHistory};
 use crate::ale::motion::{advance_mesh, MeshMotion};
 use crate::ale::remesh::MeshHealth;
 use crate::analysis::shape::{shape_metrics, ShapeMetrics};
@@ -11,7 +11,9 @@ use crate::fem::projection::Projector;
 use crate::fem::stokes::{
     assemble_stokes, PressureLevel, StokesFields, StokesProblem, StokesQuadrature, StokesSpace,
 };
-use crate::fem::stokes_solver::{StokesSolveError, StokesSolveStats, StokesSolver};
+use crate::fem::stokes_solver::{
+    StokesSolveError, StokesSolveStats, StokesSolver, StokesSolverKind,
+};
 use crate::fem::subdomain::SubdomainSpace;
 use crate::fem::transport::Transport;
 use crate::la::direct::DirectError;
@@ -126,6 +128,11 @@ pub const STARTUP_STRAIN: f64 = 1.0;
 /// Sub-steps per step during the start-up.
 pub const STARTUP_SUBSTEPS: u32 = 4;
 
+/// Steps between renewals of the iterative Stokes path's preconditioner (the
+/// direct path renews its factors by its own rule,
+/// [`StokesSolver::refactor_after_extra_iterations`]).
+pub const ITERATIVE_RENEW_EVERY: u64 = 25;
+
 /// Fraction of a fresh mesh's smallest radius ratio below which it is rebuilt
 /// (when that is below `remesh_quality`).
 pub const REMESH_HYSTERESIS: f64 = 0.6;
@@ -143,10 +150,6 @@ const SURFACE_SLACK: f64 = 0.25;
 struct MeshData {
     /// Smallest radius ratio of the straight cells at the last remesh.
     fresh_radius_ratio: f64,
-    /// The last Stokes solution (with the one before, the initial guess of the next solve).
-    last_solution: Option<Vec<f64>>,
-    /// The Stokes solution before the last, if both came after the last renewal of the solver.
-    previous_solution: Option<Vec<f64>>,
     periodic: PeriodicMap,
     interface: Vec<crate::mesh::TaggedFace>,
     stokes: StokesSpace,
@@ -273,6 +276,7 @@ impl Simulation {
             initial_volume,
             reference_vertices: mesh_vertices,
             fresh_relative_det_j: None,
+            stokes_history: None,
         };
         let mut sim = Self::from_state(params, state)?;
         sim.state.fresh_relative_det_j =
@@ -307,14 +311,87 @@ impl Simulation {
                 strain: state.strain,
             });
         }
-        Ok(Simulation {
+        let mut sim = Simulation {
             params,
             state,
             times: StageTimes::default(),
             fields: None,
             data,
             quadrature: StokesQuadrature::default(),
-        })
+        };
+        sim.rebuild_stokes_solver()?;
+        Ok(sim)
+    }
+
+    /// Puts the fresh Stokes solver of a saved state where the saved one stood
+    /// ([`StokesHistory`]): the matrix of the remembered geometry and step
+    /// length, factorised (or its preconditioner built) anew. No-op without a
+    /// history.
+    fn rebuild_stokes_solver(&mut self) -> Result<(), SimulationError> {
+        let Some(history) = &self.state.stokes_history else {
+            return Ok(());
+        };
+        let mesh = &self.state.mesh;
+        let unknowns = self.data.stokes.num_unknowns();
+        if history.factorised_nodes.len() != mesh.num_nodes()
+            || history.last_solution.len() != unknowns
+            || history
+                .previous_solution
+                .as_ref()
+                .is_some_and(|x| x.len() != unknowns)
+        {
+            return Err(SimulationError::Breakdown {
+                what: format!(
+                    "the state's Stokes history ({} nodes, {} unknowns) does not fit its mesh \
+                     ({} nodes, {unknowns} unknowns)",
+                    history.factorised_nodes.len(),
+                    history.last_solution.len(),
+                    mesh.num_nodes()
+                ),
+                step: self.state.step,
+                strain: self.state.strain,
+            });
+        }
+        let mut then = mesh.clone();
+        for (n, p) in history.factorised_nodes.iter().enumerate() {
+            *then.node_mut(n as u32) = *p;
+        }
+        let data = &mut self.data;
+        fill_viscosity(
+            &self.params,
+            &then,
+            history.factorised_dt,
+            &mut data.viscosity,
+        );
+        let t = Instant::now();
+        let problem = StokesProblem {
+            viscosity: &data.viscosity,
+            boundary: &|_| [0.0; 3],
+            body_force: None,
+            stress: None,
+        };
+        let mut rhs = vec![0.0; unknowns];
+        assemble_stokes(
+            &data.stokes,
+            &then,
+            &problem,
+            &self.quadrature,
+            Some(&mut data.matrix),
+            &mut rhs,
+        );
+        self.times.assembly += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        match &history.solver {
+            Some(memory) => {
+                data.solver.rebuild(&data.stokes, &data.matrix, memory)?;
+            }
+            None => {
+                data.solver
+                    .update_preconditioner(&data.stokes, &then, &data.viscosity);
+            }
+        }
+        self.times.stokes_solve += t.elapsed().as_secs_f64();
+        Ok(())
     }
 
     /// Number of Stokes unknowns.
@@ -442,8 +519,9 @@ impl Simulation {
         }
     }
 
-    /// One (sub-)step of length `dt`; the Stokes factorisation may be renewed
-    /// (at multiples of `refactor_every`) only if `may_refactor`.
+    /// One (sub-)step of length `dt`; the iterative Stokes path's preconditioner
+    /// may be renewed (every [`ITERATIVE_RENEW_EVERY`] steps) only if
+    /// `may_refactor`.
     fn advance(&mut self, dt: f64, may_refactor: bool) -> Result<StepReport, SimulationError> {
         let p = &self.params;
         let law = NeoHookean {
@@ -496,17 +574,7 @@ impl Simulation {
                 std::array::from_fn(|m| tau[m] - eta_em * sym2[m])
             }))
         };
-        let matrix_viscosity = match &liquid_law {
-            Some(l) => l.solvent_viscosity + eta_em,
-            None => 1.0,
-        };
-        for (c, s) in mesh.linear.cell_subdomain.iter().enumerate() {
-            data.viscosity[c] = if *s == Subdomain::Particle {
-                eta_e
-            } else {
-                matrix_viscosity
-            };
-        }
+        fill_viscosity(p, mesh, dt, &mut data.viscosity);
         let problem = StokesProblem {
             viscosity: &data.viscosity,
             boundary: &boundary,
@@ -524,34 +592,54 @@ impl Simulation {
         );
         self.times.assembly += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let refactorise = may_refactor && self.state.step % p.refactor_every.max(1) == 0;
-        // Start from the extrapolation of the last two steps' solutions
-        // (`extrapolated_guess`), from `xⁿ` alone on the step after a renewal, and
-        // from zero where the solver is renewed (restarts begin there, so they
-        // repeat the same iterates).
-        let mut x = match (&data.last_solution, &data.previous_solution, refactorise) {
-            (Some(last), Some(before), false) => {
-                crate::fem::stokes_solver::extrapolated_guess(&data.matrix, &rhs, last, before)
-            }
-            (Some(last), None, false) => last.clone(),
-            _ => vec![0.0; rhs.len()],
-        };
-        if refactorise || data.solver.needs_preconditioner() {
+        // Factors (or a preconditioner) made for another step length (the
+        // start-up's sub-steps, a retry's shorter steps) are renewed at once;
+        // otherwise the iterative path renews its preconditioner every
+        // `ITERATIVE_RENEW_EVERY` steps, and the direct path its factors by its
+        // own rule, inside the solve.
+        let history = self.state.stokes_history.take();
+        let other_dt = history.as_ref().is_some_and(|h| h.factorised_dt != dt);
+        let iterative = data.solver.kind() == StokesSolverKind::Iterative;
+        let renew = data.solver.needs_preconditioner()
+            || (iterative
+                && (other_dt || (may_refactor && self.state.step % ITERATIVE_RENEW_EVERY == 0)));
+        if renew {
             data.solver
                 .update_preconditioner(&data.stokes, mesh, &data.viscosity);
         }
+        // Start from the extrapolation of the last two steps' solutions
+        // (`extrapolated_guess`), from `xⁿ` alone on a mesh's second step, and
+        // from zero on its first.
+        let mut x = match &history {
+            Some(StokesHistory {
+                last_solution: last,
+                previous_solution: Some(before),
+                ..
+            }) => crate::fem::stokes_solver::extrapolated_guess(&data.matrix, &rhs, last, before),
+            Some(h) => h.last_solution.clone(),
+            None => vec![0.0; rhs.len()],
+        };
+        let factorisations = data.solver.num_factorisations;
         let stokes = data
             .solver
-            .solve(&data.stokes, &data.matrix, &rhs, &mut x, refactorise)?;
+            .solve(&data.stokes, &data.matrix, &rhs, &mut x, other_dt)?;
         // Testing hook (sim::faults): no effect unless a fault plan is installed.
         super::faults::corrupt_stokes_solution(&mut x);
         let fields = data.stokes.unpack(&x, boundary);
-        data.previous_solution = if refactorise {
-            None
-        } else {
-            data.last_solution.take()
+        let renewed = renew || data.solver.num_factorisations != factorisations;
+        let nodes_now = || (0..mesh.num_nodes() as u32).map(|n| mesh.node(n)).collect();
+        let (factorised_nodes, factorised_dt, previous_solution) = match history {
+            Some(h) if !renewed => (h.factorised_nodes, h.factorised_dt, Some(h.last_solution)),
+            Some(h) => (nodes_now(), dt, Some(h.last_solution)),
+            None => (nodes_now(), dt, None),
         };
-        data.last_solution = Some(x.clone());
+        self.state.stokes_history = Some(StokesHistory {
+            last_solution: x.clone(),
+            previous_solution,
+            solver: data.solver.memory(),
+            factorised_nodes,
+            factorised_dt,
+        });
         self.times.stokes_solve += t.elapsed().as_secs_f64();
         if !x.iter().all(|v| v.is_finite()) {
             return Err(self.breakdown("non-finite velocity or pressure"));
@@ -835,6 +923,7 @@ impl Simulation {
             Some(crate::ale::remesh::mesh_health(&new_mesh).min_relative_det_j);
         self.state.mesh = new_mesh;
         self.state.num_remeshes += 1;
+        self.state.stokes_history = None;
         self.data = MeshData::new(
             &self.params,
             &self.state.mesh,
@@ -941,8 +1030,6 @@ impl MeshData {
         let fresh_radius_ratio = crate::ale::remesh::min_radius_ratio(&mesh.linear, reference);
         Ok(MeshData {
             fresh_radius_ratio,
-            last_solution: None,
-            previous_solution: None,
             periodic,
             interface,
             stokes,
@@ -954,6 +1041,24 @@ impl MeshData {
             motion,
             viscosity,
         })
+    }
+}
+
+/// The Stokes viscosity of each cell for a (sub-)step of length `dt`: the
+/// particle's `G_p Δt + η_a` (its implicit elastic response plus the DEVSS
+/// viscosity), the liquid's 1, or `μ_s + G_m Δt` for a viscoelastic one.
+fn fill_viscosity(params: &Parameters, mesh: &QuadraticMesh, dt: f64, viscosity: &mut [f64]) {
+    let particle = params.modulus() * dt + params.devss_viscosity;
+    let liquid = params
+        .liquid
+        .viscoelastic()
+        .map_or(1.0, |l| l.solvent_viscosity + l.modulus() * dt);
+    for (mu, s) in viscosity.iter_mut().zip(&mesh.linear.cell_subdomain) {
+        *mu = if *s == Subdomain::Particle {
+            particle
+        } else {
+            liquid
+        };
     }
 }
 
