@@ -262,6 +262,7 @@ fn run_bench(a: RunBenchArgs) -> Result<ExitCode, CliError> {
                 "theta_deg": v.theta_deg,
                 "theta_ripple_deg": v.theta_ripple_deg,
                 "remeshes": sim.state.num_remeshes,
+                "factorisations": sim.num_factorisations(),
                 "stage_times_s": sim.times,
                 "peak_rss_mb": rss,
             })
@@ -283,10 +284,12 @@ fn run_bench(a: RunBenchArgs) -> Result<ExitCode, CliError> {
             v.theta_ripple_deg
         );
         println!(
-            "  time to steady state {:.1} s (set-up {setup_s:.1} s, {:.3} s per step); remeshes {}; peak RSS {rss:.0} MB",
+            "  time to steady state {:.1} s (set-up {setup_s:.1} s, {:.3} s per step); remeshes {}; \
+             Stokes factorisations {}; peak RSS {rss:.0} MB",
             setup_s + wall_s,
             wall_s / sim.state.step as f64,
-            sim.state.num_remeshes
+            sim.state.num_remeshes,
+            sim.num_factorisations()
         );
     }
     Ok(ExitCode::SUCCESS)

@@ -158,6 +158,8 @@ fn cell_blocks(
 /// threads write the same entry.
 pub struct SharedSink<'a> {
     matrix: Option<(Arc<SparsityPattern>, *mut f64)>,
+    /// Stored entries of the matrix (0 without one).
+    matrix_len: usize,
     vector: Option<*mut f64>,
     vector_len: usize,
     _borrow: std::marker::PhantomData<&'a mut f64>,
@@ -170,9 +172,11 @@ impl<'a> SharedSink<'a> {
     pub fn new(matrix: Option<&'a mut CsrMatrix>, vector: Option<&'a mut [f64]>) -> Self {
         let vector_len = vector.as_ref().map_or(0, |v| v.len());
         let vector = vector.map(|v| v.as_mut_ptr());
+        let matrix_len = matrix.as_ref().map_or(0, |m| m.nnz());
         let matrix = matrix.map(|m| (m.pattern().clone(), m.values_mut().as_mut_ptr()));
         SharedSink {
             matrix,
+            matrix_len,
             vector,
             vector_len,
             _borrow: std::marker::PhantomData,
@@ -191,13 +195,17 @@ impl<'a> SharedSink<'a> {
         }
     }
 
-    /// Adds `v` to the matrix value stored at `position` (from the pattern).
+    /// Adds `values` to the `N` matrix values stored from `position` on (from the
+    /// pattern: consecutive columns of one row).
     #[inline]
-    pub fn add_at(&self, position: usize, v: f64) {
-        if let Some((pattern, ptr)) = &self.matrix {
-            assert!(position < pattern.nnz());
-            // SAFETY: see the type's contract.
-            unsafe { *ptr.add(position) += v };
+    pub fn add_at<const N: usize>(&self, position: usize, values: [f64; N]) {
+        if let Some((_, ptr)) = &self.matrix {
+            assert!(position + N <= self.matrix_len);
+            for (k, v) in values.into_iter().enumerate() {
+                // SAFETY: in bounds (above); no other thread writes these entries
+                // (the type's contract).
+                unsafe { *ptr.add(position + k) += v };
+            }
         }
     }
 

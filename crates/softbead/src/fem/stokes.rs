@@ -525,30 +525,36 @@ pub fn assemble_stokes(
             }
         }
         let prow: [usize; 4] = std::array::from_fn(|k| nu + pd[k] as usize);
-        // Right-hand side, with the prescribed velocities lifted.
+        // Right-hand side, with the prescribed velocities (of cells at a wall)
+        // lifted.
+        let at_wall = rows.contains(&usize::MAX);
         for i in 0..30 {
             if rows[i] == usize::MAX {
                 continue;
             }
             let mut lifted = local.f[i];
-            for j in 0..30 {
-                if rows[j] == usize::MAX {
-                    lifted -= local.a[i][j] * fixed[j];
+            if at_wall {
+                for j in 0..30 {
+                    if rows[j] == usize::MAX {
+                        lifted -= local.a[i][j] * fixed[j];
+                    }
                 }
             }
             sink.add_vector(rows[i], lifted);
         }
-        for k in 0..4 {
-            if Some(prow[k]) == pinned {
-                continue;
-            }
-            let mut lifted = 0.0;
-            for j in 0..30 {
-                if rows[j] == usize::MAX {
-                    lifted -= local.b[k][j] * fixed[j];
+        if at_wall {
+            for k in 0..4 {
+                if Some(prow[k]) == pinned {
+                    continue;
                 }
+                let mut lifted = 0.0;
+                for j in 0..30 {
+                    if rows[j] == usize::MAX {
+                        lifted -= local.b[k][j] * fixed[j];
+                    }
+                }
+                sink.add_vector(prow[k], lifted);
             }
-            sink.add_vector(prow[k], lifted);
         }
         if !sink.has_matrix() {
             return;
@@ -566,10 +572,11 @@ pub fn assemble_stokes(
                     continue;
                 }
                 for a in 0..3 {
-                    let base = row_ptr[ri + a] + offset as usize;
-                    for b in 0..3 {
-                        sink.add_at(base + b, local.a[3 * i + a][3 * j + b]);
-                    }
+                    let row = &local.a[3 * i + a];
+                    sink.add_at(
+                        row_ptr[ri + a] + offset as usize,
+                        [row[3 * j], row[3 * j + 1], row[3 * j + 2]],
+                    );
                 }
             }
             for k in 0..4 {
@@ -577,13 +584,15 @@ pub fn assemble_stokes(
                 if offset == NOT_ASSEMBLED {
                     continue;
                 }
-                for a in 0..3 {
-                    sink.add_at(row_ptr[ri + a] + offset as usize, local.b[k][3 * i + a]);
+                let column = [
+                    local.b[k][3 * i],
+                    local.b[k][3 * i + 1],
+                    local.b[k][3 * i + 2],
+                ];
+                for (a, v) in column.into_iter().enumerate() {
+                    sink.add_at(row_ptr[ri + a] + offset as usize, [v]);
                 }
-                let pos = scatter.divergence[i][k] as usize;
-                for a in 0..3 {
-                    sink.add_at(pos + a, local.b[k][3 * i + a]);
-                }
+                sink.add_at(scatter.divergence[i][k] as usize, column);
             }
         }
     });
