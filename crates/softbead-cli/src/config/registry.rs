@@ -516,7 +516,7 @@ pub const KEYS: &[KeySpec] = &[
         name: "rtol",
         path: "solver.rtol",
         kind: float(Open(0.0), Closed(1e-2)),
-        default: DefaultValue::Float(1e-8),
+        default: DefaultValue::Float(1e-7),
         unit: "1",
         meaning: "relative residual the iterative solvers reach",
         relations: &[],

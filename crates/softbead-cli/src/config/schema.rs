@@ -227,7 +227,7 @@ pub struct SolverConfig {
     pub stokes: StokesMethod,
     /// Precision of the direct solver's factors: "single" or "double"; default "single".
     pub factor_precision: FactorPrecision,
-    /// Relative residual the iterative solvers reach (dimensionless); default 1e-8; in (0, 0.01].
+    /// Relative residual the iterative solvers reach (dimensionless); default 1e-7; in (0, 0.01].
     pub rtol: f64,
 }
 
@@ -236,7 +236,7 @@ impl Default for SolverConfig {
         Self {
             stokes: StokesMethod::Auto,
             factor_precision: FactorPrecision::Single,
-            rtol: 1e-8,
+            rtol: 1e-7,
         }
     }
 }

@@ -135,7 +135,7 @@ impl Default for Parameters {
             min_quality: 0.05,
             stokes_solver: StokesSolverKind::Auto,
             factor_precision: FactorPrecision::Single,
-            rtol: 1e-8,
+            rtol: 1e-7,
         }
     }
 }
