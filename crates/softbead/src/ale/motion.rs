@@ -4,18 +4,27 @@
 //!   `U = (1/V) ∫_particle u dV` restricted to those components (the walls are
 //!   planes, so sliding along them is free), which keeps the particle in the middle
 //!   of the periodic box while the flow carries it.
-//! - Particle-surface nodes (vertices and curved edge nodes) move with `U + v`,
-//!   where `v` solves the surface transport problem `∂X/∂t + c·∇_s X = u − U`
-//!   for the surface position `X` over one backward-Euler step, SUPG-stabilised,
-//!   with `c` the material's tangential velocity relative to the box. On the
-//!   exact surface this is the kinematic condition `v·n = (u − U)·n` with no
-//!   tangential slip relative to the box (nodes do not wind round the
-//!   tank-treading particle); discretely, the implicit advection damps the
-//!   node-to-node wrinkles that an explicit update of the surface amplifies (see
-//!   `surface_velocity`). `u·n` uses the exact normal of the curved surface at
-//!   the quadrature points: evaluating it at the nodes with an averaged normal
-//!   would leak the large tangential velocity into the normal motion at first
-//!   order in the normal's error.
+//! - Particle-surface nodes (vertices and curved edge nodes) move with
+//!   `U + v_n n̂ + (I − n̂n̂ᵀ) v_A`. The normal part `v_n` is that of the solution of
+//!   the surface transport problem `∂X/∂t + c·∇_s X = u − U` for the surface
+//!   position `X` over one backward-Euler step, SUPG-stabilised, with `c` the
+//!   material's tangential velocity relative to the box: on the exact surface this
+//!   is the kinematic condition `v·n = (u − U)·n`; discretely, the implicit
+//!   advection damps the node-to-node wrinkles that an explicit update of the
+//!   surface amplifies (see `surface_velocity`). `u·n` uses the exact normal of the
+//!   curved surface at the quadrature points: evaluating it at the nodes with an
+//!   averaged normal would leak the large tangential velocity into the normal
+//!   motion at first order in the normal's error.
+//! - Tangentially the nodes follow the *shape*, not the material (so they do not
+//!   wind round the tank-treading particle): `v_A = A (x − x̄) + b` is the affine
+//!   velocity whose normal component best fits the nodes' `v_n` (least squares
+//!   over the surface, `AffineFit`). An ellipsoid that turns or stretches moves as
+//!   an affine map, so its nodes move with it: without this, a strongly deformed
+//!   particle whose orientation still changes sweeps its sharp tips through nodes
+//!   that may only move normally, and the tip's curvature passing across one
+//!   element bends its curved edges by several per cent of their chord a step
+//!   (measured at Ca 0.5, confinement 0.7, where it folded fresh cells within
+//!   one step). A steady shape has `v_n ≈ 0`, so `v_A ≈ 0` and the nodes stay.
 //! - Interior vertices follow the harmonic extension of the surface vertices'
 //!   displacement relative to the box: `∇·(k ∇d) = 0` with `k = 1/|K|` (small cells
 //!   are stiffer and deform less), `d` prescribed on the surface and zero on the box
@@ -212,6 +221,18 @@ impl MeshMotion {
             .collect()
     }
 
+    /// The mean position of the particle-surface nodes.
+    fn surface_centre(&self, mesh: &QuadraticMesh) -> Point {
+        let mut c = [0.0; 3];
+        for &node in &self.surface_nodes {
+            let x = mesh.node(node);
+            for a in 0..3 {
+                c[a] += x[a];
+            }
+        }
+        c.map(|v| v / self.surface_nodes.len().max(1) as f64)
+    }
+
     /// The particle-surface geometry nodes, sorted.
     pub fn surface_nodes(&self) -> &[u32] {
         &self.surface_nodes
@@ -311,6 +332,7 @@ impl MeshMotion {
         let mut rhs = vec![0.0; 3 * n];
         // ∮ w·n dS, the particle's volume rate.
         let mut volume_rate = 0.0;
+        let mut node_area = vec![0.0; n];
         for face in &self.surface_faces {
             let x = face.map(|n| mesh.node(n));
             let w = face.map(|n| sub(fluid(n), box_velocity));
@@ -326,6 +348,9 @@ impl MeshMotion {
                 })
                 .sum();
             let h = (4.0 * area / 3f64.sqrt()).sqrt();
+            for &k in &slots {
+                node_area[k] += area / 6.0;
+            }
             for (q, (psi, ds, dtt)) in rule.weights.iter().zip(&tab) {
                 let (xs, xt) = p2_triangle_tangents(&x, ds, dtt);
                 let mut wq = [0.0; 3];
@@ -374,6 +399,26 @@ impl MeshMotion {
         for (vk, nk) in v.iter_mut().zip(&normals) {
             let vn = dot(*vk, *nk);
             *vk = nk.map(|c| vn * c);
+        }
+        // Tangentially, the nodes follow the shape's affine motion (module docs),
+        // fitted to the nodes' normal motion.
+        let mut fit = AffineFit::new(self.surface_centre(mesh));
+        for (k, &node) in self.surface_nodes.iter().enumerate() {
+            fit.add(
+                node_area[k],
+                mesh.node(node),
+                normals[k],
+                dot(v[k], normals[k]),
+            );
+        }
+        if let Some(affine) = fit.solve() {
+            for ((vk, nk), &node) in v.iter_mut().zip(&normals).zip(&self.surface_nodes) {
+                let va = affine.velocity(mesh.node(node));
+                let vn = dot(va, *nk);
+                for a in 0..3 {
+                    vk[a] += va[a] - vn * nk[a];
+                }
+            }
         }
         self.conserve_volume(mesh, &normals, &mut v, volume_rate, dt);
         Ok(v)
@@ -429,6 +474,81 @@ impl MeshMotion {
                 }
             }
         }
+    }
+}
+
+/// Relative weight of the regularisation `ε tr(N)/12 |p|²` of the affine fit: modes
+/// of the normal velocity that the surface determines more weakly than this (the
+/// rotations of a nearly spherical particle) are left out of the fit.
+const AFFINE_FIT_REGULARISATION: f64 = 1e-2;
+
+/// Least-squares fit of an affine velocity `A (x − x̄) + b` to the normal velocity
+/// on the surface: minimises `∮ (w·n − (A(x − x̄) + b)·n)² dS` over the twelve
+/// entries `p = (A, b)` (normal equations `N p = r` with features
+/// `φ = (n_i (x − x̄)_j, n_i)`), Tikhonov-regularised by
+/// [`AFFINE_FIT_REGULARISATION`].
+struct AffineFit {
+    centre: Point,
+    normal_matrix: [[f64; 12]; 12],
+    rhs: [f64; 12],
+}
+
+/// The fitted affine velocity field.
+struct AffineVelocity {
+    centre: Point,
+    gradient: [[f64; 3]; 3],
+    translation: Point,
+}
+
+impl AffineVelocity {
+    fn velocity(&self, x: Point) -> Point {
+        let y = sub(x, self.centre);
+        std::array::from_fn(|i| self.translation[i] + dot(self.gradient[i], y))
+    }
+}
+
+impl AffineFit {
+    fn new(centre: Point) -> Self {
+        AffineFit {
+            centre,
+            normal_matrix: [[0.0; 12]; 12],
+            rhs: [0.0; 12],
+        }
+    }
+
+    /// Adds a quadrature point at `x` with unit normal `n`, weight `weight` and
+    /// normal velocity `wn`.
+    fn add(&mut self, weight: f64, x: Point, n: Point, wn: f64) {
+        let y = sub(x, self.centre);
+        let phi: [f64; 12] =
+            std::array::from_fn(|k| if k < 9 { n[k / 3] * y[k % 3] } else { n[k - 9] });
+        for i in 0..12 {
+            self.rhs[i] += weight * wn * phi[i];
+            for j in 0..12 {
+                self.normal_matrix[i][j] += weight * phi[i] * phi[j];
+            }
+        }
+    }
+
+    /// The regularised least-squares solution, if the system is positive definite.
+    fn solve(&self) -> Option<AffineVelocity> {
+        let trace: f64 = (0..12).map(|i| self.normal_matrix[i][i]).sum();
+        if !(trace > 0.0) {
+            return None;
+        }
+        let shift = AFFINE_FIT_REGULARISATION * trace / 12.0;
+        let m = faer::Mat::<f64>::from_fn(12, 12, |i, j| {
+            self.normal_matrix[i][j] + if i == j { shift } else { 0.0 }
+        });
+        use faer::linalg::solvers::Solve;
+        let llt = m.llt(faer::Side::Lower).ok()?;
+        let rhs = faer::Mat::<f64>::from_fn(12, 1, |i, _| self.rhs[i]);
+        let p = llt.solve(&rhs);
+        Some(AffineVelocity {
+            centre: self.centre,
+            gradient: std::array::from_fn(|i| std::array::from_fn(|j| p[(3 * i + j, 0)])),
+            translation: std::array::from_fn(|i| p[(9 + i, 0)]),
+        })
     }
 }
 
@@ -533,7 +653,7 @@ mod tests {
     }
 
     #[test]
-    fn a_pure_strain_moves_the_surface_with_its_normal_velocity() {
+    fn an_affine_flow_moves_the_surface_nodes_with_the_flow() {
         let mesh = base().clone();
         let mut m = motion(&mesh);
         let strain = |x: Point| {
@@ -545,17 +665,21 @@ mod tests {
             .velocity(&mesh, |n| strain(mesh.node(n)), [0.0; 3], dt)
             .expect("velocity");
         let normals = m.surface_normals(&mesh);
-        let mut worst: f64 = 0.0;
+        let (mut worst_normal, mut worst): (f64, f64) = (0.0, 0.0);
         for (&node, n) in m.surface_nodes().iter().zip(&normals) {
             let x = mesh.node(node);
-            let expected = dot(strain(x), *n);
             let got = v.nodes[node as usize];
-            // Normal part: the kinematic condition; tangential part: none.
-            worst = worst.max((dot(got, *n) - expected).abs());
-            let tangential = sub(got, n.map(|c| c * dot(got, *n)));
-            worst = worst.max(norm(tangential));
+            // Normal part: the kinematic condition; tangential part: the shape's
+            // affine motion, here the flow itself.
+            worst_normal = worst_normal.max((dot(got, *n) - dot(strain(x), *n)).abs());
+            worst = worst.max(norm(sub(got, strain(x))));
         }
-        // P2 surface of edge 0.3: the averaged nodal normal is accurate to O(h²).
+        // P2 surface of edge 0.3: the averaged nodal normal is accurate to O(h²);
+        // the fit's regularisation takes about 1 % off the tangential part (|u| ≤ 0.1).
+        assert!(
+            worst_normal < 5e-3,
+            "largest normal deviation {worst_normal:.2e}"
+        );
         assert!(worst < 5e-3, "largest deviation {worst:.2e}");
     }
 }

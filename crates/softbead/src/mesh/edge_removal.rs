@@ -253,7 +253,7 @@ fn removal(mesh: &TetMesh, b: u32, d: u32, around: &[usize]) -> Option<Vec<[u32;
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::gmsh::Gmsh;
+    use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
     use crate::mesh::mesher::{verify_mesh, MeshSizes, Mesher};
     use crate::mesh::surface::SurfaceMesh;
     use crate::mesh::BoxDomain;
@@ -267,11 +267,12 @@ mod tests {
             .sum()
     }
 
-    /// gmsh's mesh around a strongly flattened ellipsoid (semi-axes 1.6, 0.5, 1.0,
-    /// tilted in the flow–gradient plane, like a particle at Ca 0.5) has cells over
-    /// pairs of surface triangles; removing their chords leaves a valid mesh of the
-    /// same box and particle volumes with fewer such cells (14 → 3 here with gmsh 4.8; the three
-    /// left have rings that no triangulation of positive cells fills).
+    /// gmsh's classic Delaunay mesh around a strongly flattened ellipsoid (semi-axes
+    /// 1.6, 0.5, 1.0, tilted in the flow–gradient plane, like a particle at Ca 0.5)
+    /// has cells over pairs of surface triangles; removing their chords leaves a
+    /// valid mesh of the same box and particle volumes with fewer such cells (14 → 3
+    /// here with gmsh 4.8; the three left have rings that no triangulation of
+    /// positive cells fills). gmsh's HXT, the default, makes none here.
     #[test]
     fn a_flattened_particle_mesh_loses_spanning_cells_and_stays_valid() {
         let mut surface = SurfaceMesh::sphere([0.0; 3], 1.0, 0.22).unwrap();
@@ -286,7 +287,12 @@ mod tests {
             far: 1.0,
             grading_distance: 2.0,
         };
-        let mut mesh = Gmsh::default().mesh(&domain, &surface, &sizes).unwrap();
+        let hxt = Gmsh::default().mesh(&domain, &surface, &sizes).unwrap();
+        let delaunay = Gmsh {
+            volume_algorithm: VolumeAlgorithm::Delaunay,
+            ..Gmsh::default()
+        };
+        let mut mesh = delaunay.mesh(&domain, &surface, &sizes).unwrap();
         let particle_volume = |m: &TetMesh| -> f64 {
             (0..m.num_cells())
                 .filter(|&c| m.cell_subdomain[c] == Subdomain::Particle)
@@ -298,8 +304,10 @@ mod tests {
         };
         let (box_before, particle_before) = (total_volume(&mesh), particle_volume(&mesh));
         let edges: HashSet<[u32; 2]> = surface.edges().into_iter().map(sorted).collect();
+        let hxt_report = remove_spanning_edges(&mut hxt.clone(), surface.num_points(), &edges);
         let report = remove_spanning_edges(&mut mesh, surface.num_points(), &edges);
-        println!("{report:?}");
+        println!("Delaunay: {report:?}\nHXT: {hxt_report:?}");
+        assert!(hxt_report.spanning_before < report.spanning_before);
         assert!(
             report.spanning_before > 0 && report.removed > 0,
             "{report:?}"

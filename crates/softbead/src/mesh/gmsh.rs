@@ -47,11 +47,14 @@ pub const MATRIX_VOLUME: i64 = 1;
 /// Physical tag of the particle volume.
 pub const PARTICLE_VOLUME: i64 = 2;
 
-/// Factor applied to the size field. gmsh's 3D Delaunay refinement leaves edges
-/// about 1.27× longer than the size field asks for (measured with gmsh 4.8.4 on the
-/// default sizes); with this factor the volume edges match [`MeshSizes`] to about
-/// 10 %, while the wall and periodic-face triangles come out ≈ 0.75× the target.
-pub const SIZE_FACTOR: f64 = 0.8;
+/// Factor applied to the size field. gmsh's 3D refinement leaves edges longer than
+/// the size field asks for (about 1.27× with its classic Delaunay, measured with
+/// gmsh 4.8.4 on the default sizes; HXT, used since session 10, makes about 5 %
+/// longer edges still, so the factor went from 0.8 to 0.76, which gives the
+/// Delaunay meshes' cell counts to 1–4 %); with this factor the volume edges match
+/// [`MeshSizes`] to about 10 %, while the wall and periodic-face triangles come out
+/// ≈ 0.75× the target.
+pub const SIZE_FACTOR: f64 = 0.76;
 
 const GEO_FILE: &str = "domain.geo";
 /// Tag of the first point embedded in the particle (the box corners are 1–8).
@@ -74,6 +77,31 @@ pub struct Gmsh {
     /// If set, the input and output files are written to (and left in) this
     /// directory; otherwise a scratch directory is used and removed afterwards.
     pub keep_files: Option<PathBuf>,
+    /// gmsh's algorithm for the volume.
+    pub volume_algorithm: VolumeAlgorithm,
+}
+
+/// gmsh's 3D algorithms we use (`Mesh.Algorithm3D`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VolumeAlgorithm {
+    /// HXT (10), the default: in the thin rim of a strongly flattened particle it
+    /// leaves far fewer cells of four surface vertices than the classic Delaunay
+    /// (none against 14 around the flattened ellipsoid of the edge-removal test;
+    /// at Ca 0.5, confinement 0.7 no fresh mesh refused by the quality check
+    /// against 22 in 80 steps, docs/VALIDATION.md).
+    #[default]
+    Hxt,
+    /// The classic Delaunay (1), the default of sessions 1–9.
+    Delaunay,
+}
+
+impl VolumeAlgorithm {
+    fn gmsh_code(self) -> u32 {
+        match self {
+            VolumeAlgorithm::Hxt => 10,
+            VolumeAlgorithm::Delaunay => 1,
+        }
+    }
 }
 
 impl Default for Gmsh {
@@ -82,6 +110,7 @@ impl Default for Gmsh {
             program: PathBuf::from("gmsh"),
             threads: 1,
             keep_files: None,
+            volume_algorithm: VolumeAlgorithm::default(),
         }
     }
 }
@@ -139,7 +168,7 @@ impl Gmsh {
         write_file(&dir.join(SURFACE_FILE), &surface_msh(particle, &images))?;
         write_file(
             &dir.join(GEO_FILE),
-            &geo_script(domain, sizes, images.len(), inside),
+            &geo_script(domain, sizes, images.len(), inside, self.volume_algorithm),
         )?;
         let output_path = dir.join(OUTPUT_FILE);
         // A stale output from an earlier run in a kept directory must not be read.
@@ -292,6 +321,7 @@ fn geo_script(
     sizes: &MeshSizes,
     num_images: usize,
     inside: &[Point],
+    algorithm: VolumeAlgorithm,
 ) -> String {
     let (lo, hi) = (domain.min(), domain.max());
     let mut s = String::new();
@@ -416,7 +446,7 @@ fn geo_script(
     let _ = writeln!(s, "Mesh.MeshSizeFromCurvature = 0;");
     let _ = writeln!(s, "Mesh.MeshSizeMax = {far:e};");
     let _ = writeln!(s, "Mesh.Algorithm = 6; // Frontal-Delaunay (2D)");
-    let _ = writeln!(s, "Mesh.Algorithm3D = 1; // Delaunay");
+    let _ = writeln!(s, "Mesh.Algorithm3D = {};", algorithm.gmsh_code());
     let _ = writeln!(s, "Mesh.Optimize = 1;");
     let _ = writeln!(s, "Mesh.MeshSizeFactor = {SIZE_FACTOR:e};");
     s
