@@ -43,7 +43,7 @@ fn the_default_case_reaches_its_recorded_steady_state() {
 
 /// A ready case's numbers after a reduced run (the first 1.5 strain units, the
 /// start-up with its sub-steps included), as recorded from this code on
-/// 2026-12-17: the state at the end of the run.
+/// 2026-12-12: the state at the end of the run.
 struct Reduced {
     case: &'static str,
     deformation: f64,
@@ -51,39 +51,37 @@ struct Reduced {
     y_c_over_h: f64,
 }
 
-/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (session 10: gmsh's
-/// HXT volume mesher and the affine tangential surface motion; against the numbers
-/// of sessions 4 and 5, D changed by −1.4 % to +0.6 %).
+/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (sessions 4 and 5).
 const REDUCED: [Reduced; 5] = [
     Reduced {
         case: "roscoe-small-ca",
-        deformation: 0.0636255,
-        theta_deg: 42.68,
-        y_c_over_h: 3.78192e-05,
+        deformation: 0.0632457,
+        theta_deg: 42.7,
+        y_c_over_h: 4.02753e-09,
     },
     Reduced {
         case: "orientation-confined",
-        deformation: 0.348282,
-        theta_deg: 31.18,
-        y_c_over_h: -2.45313e-05,
+        deformation: 0.348354,
+        theta_deg: 31.19,
+        y_c_over_h: 2.30138e-05,
     },
     Reduced {
         case: "giesekus",
-        deformation: 0.117725,
-        theta_deg: 36.69,
-        y_c_over_h: -1.081e-04,
+        deformation: 0.117721,
+        theta_deg: 36.76,
+        y_c_over_h: 7.62596e-05,
     },
     Reduced {
         case: "migration-newtonian",
-        deformation: 0.304919,
-        theta_deg: 33.50,
-        y_c_over_h: 0.14103,
+        deformation: 0.305191,
+        theta_deg: 33.52,
+        y_c_over_h: 0.14113,
     },
     Reduced {
         case: "migration-giesekus",
-        deformation: 0.126799,
-        theta_deg: 36.65,
-        y_c_over_h: 0.144974,
+        deformation: 0.128542,
+        theta_deg: 36.61,
+        y_c_over_h: 0.14499,
     },
 ];
 

@@ -533,7 +533,7 @@ impl AffineFit {
     /// The regularised least-squares solution, if the system is positive definite.
     fn solve(&self) -> Option<AffineVelocity> {
         let trace: f64 = (0..12).map(|i| self.normal_matrix[i][i]).sum();
-        if !(trace > 0.0) {
+        if trace.is_nan() || trace <= 0.0 {
             return None;
         }
         let shift = AFFINE_FIT_REGULARISATION * trace / 12.0;

@@ -267,12 +267,12 @@ mod tests {
             .sum()
     }
 
-    /// gmsh's classic Delaunay mesh around a strongly flattened ellipsoid (semi-axes
+    /// gmsh's (classic Delaunay) mesh around a strongly flattened ellipsoid (semi-axes
     /// 1.6, 0.5, 1.0, tilted in the flow–gradient plane, like a particle at Ca 0.5)
     /// has cells over pairs of surface triangles; removing their chords leaves a
     /// valid mesh of the same box and particle volumes with fewer such cells (14 → 3
     /// here with gmsh 4.8; the three left have rings that no triangulation of
-    /// positive cells fills). gmsh's HXT, the default, makes none here.
+    /// positive cells fills). gmsh's HXT makes none here.
     #[test]
     fn a_flattened_particle_mesh_loses_spanning_cells_and_stays_valid() {
         let mut surface = SurfaceMesh::sphere([0.0; 3], 1.0, 0.22).unwrap();
@@ -287,12 +287,12 @@ mod tests {
             far: 1.0,
             grading_distance: 2.0,
         };
-        let hxt = Gmsh::default().mesh(&domain, &surface, &sizes).unwrap();
-        let delaunay = Gmsh {
-            volume_algorithm: VolumeAlgorithm::Delaunay,
+        let hxt = Gmsh {
+            volume_algorithm: VolumeAlgorithm::Hxt,
             ..Gmsh::default()
         };
-        let mut mesh = delaunay.mesh(&domain, &surface, &sizes).unwrap();
+        let hxt = hxt.mesh(&domain, &surface, &sizes).unwrap();
+        let mut mesh = Gmsh::default().mesh(&domain, &surface, &sizes).unwrap();
         let particle_volume = |m: &TetMesh| -> f64 {
             (0..m.num_cells())
                 .filter(|&c| m.cell_subdomain[c] == Subdomain::Particle)

@@ -47,14 +47,17 @@ pub const MATRIX_VOLUME: i64 = 1;
 /// Physical tag of the particle volume.
 pub const PARTICLE_VOLUME: i64 = 2;
 
-/// Factor applied to the size field. gmsh's 3D refinement leaves edges longer than
-/// the size field asks for (about 1.27× with its classic Delaunay, measured with
-/// gmsh 4.8.4 on the default sizes; HXT, used since session 10, makes about 5 %
-/// longer edges still, so the factor went from 0.8 to 0.76, which gives the
-/// Delaunay meshes' cell counts to 1–4 %); with this factor the volume edges match
-/// [`MeshSizes`] to about 10 %, while the wall and periodic-face triangles come out
-/// ≈ 0.75× the target.
-pub const SIZE_FACTOR: f64 = 0.76;
+/// Factor applied to the size field with the classic Delaunay. gmsh's 3D Delaunay
+/// refinement leaves edges about 1.27× longer than the size field asks for
+/// (measured with gmsh 4.8.4 on the default sizes); with this factor the volume
+/// edges match [`MeshSizes`] to about 10 %, while the wall and periodic-face
+/// triangles come out ≈ 0.75× the target.
+pub const SIZE_FACTOR: f64 = 0.8;
+/// The factor with HXT, whose edges come out about 5 % longer still: with it the
+/// cell counts are those of the Delaunay meshes to 1–4 % (default case 23,280
+/// against 22,318 Stokes dofs; Ca 0.5, confinement 0.7 at particle size 0.25:
+/// 56,908 against 56,617).
+pub const HXT_SIZE_FACTOR: f64 = 0.76;
 
 const GEO_FILE: &str = "domain.geo";
 /// Tag of the first point embedded in the particle (the box corners are 1–8).
@@ -84,15 +87,19 @@ pub struct Gmsh {
 /// gmsh's 3D algorithms we use (`Mesh.Algorithm3D`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum VolumeAlgorithm {
-    /// HXT (10), the default: in the thin rim of a strongly flattened particle it
-    /// leaves far fewer cells of four surface vertices than the classic Delaunay
-    /// (none against 14 around the flattened ellipsoid of the edge-removal test;
-    /// at Ca 0.5, confinement 0.7 no fresh mesh refused by the quality check
-    /// against 22 in 80 steps, docs/VALIDATION.md).
+    /// The classic Delaunay (1), the default: on the initial meshes it keeps the
+    /// particle's symmetry so well that a mid-plane particle's `y_c` stays at
+    /// round-off (4e-9 H after 1.5 strain units in `cases/roscoe-small-ca.toml`,
+    /// against 3.8e-5 H, growing by 3e-4 R a strain unit, with HXT).
     #[default]
-    Hxt,
-    /// The classic Delaunay (1), the default of sessions 1–9.
     Delaunay,
+    /// HXT (10): in the thin rim of a strongly flattened particle it leaves far
+    /// fewer cells of four surface vertices (none against 14 around the
+    /// flattened ellipsoid of the edge-removal test; at Ca 0.5, confinement 0.7
+    /// no fresh mesh refused by the quality check in 75 steps, against 22), so a
+    /// remesh that the Delaunay mesh fails tries it next
+    /// (`REMESH_ATTEMPTS` in `sim/step.rs`).
+    Hxt,
 }
 
 impl VolumeAlgorithm {
@@ -100,6 +107,14 @@ impl VolumeAlgorithm {
         match self {
             VolumeAlgorithm::Hxt => 10,
             VolumeAlgorithm::Delaunay => 1,
+        }
+    }
+
+    /// The factor on the size field that gives the asked edge lengths.
+    pub fn size_factor(self) -> f64 {
+        match self {
+            VolumeAlgorithm::Hxt => HXT_SIZE_FACTOR,
+            VolumeAlgorithm::Delaunay => SIZE_FACTOR,
         }
     }
 }
@@ -448,7 +463,7 @@ fn geo_script(
     let _ = writeln!(s, "Mesh.Algorithm = 6; // Frontal-Delaunay (2D)");
     let _ = writeln!(s, "Mesh.Algorithm3D = {};", algorithm.gmsh_code());
     let _ = writeln!(s, "Mesh.Optimize = 1;");
-    let _ = writeln!(s, "Mesh.MeshSizeFactor = {SIZE_FACTOR:e};");
+    let _ = writeln!(s, "Mesh.MeshSizeFactor = {:e};", algorithm.size_factor());
     s
 }
 

@@ -18,7 +18,7 @@ use crate::fem::subdomain::SubdomainSpace;
 use crate::fem::transport::Transport;
 use crate::la::direct::DirectError;
 use crate::la::CsrMatrix;
-use crate::mesh::gmsh::Gmsh;
+use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
 use crate::mesh::mesher::{MeshError, Mesher};
 use crate::mesh::periodic::{PeriodicError, PeriodicMap};
 use crate::mesh::surface::SurfaceMesh;
@@ -137,9 +137,16 @@ pub const ITERATIVE_RENEW_EVERY: u64 = 25;
 /// (when that is below `remesh_quality`).
 pub const REMESH_HYSTERESIS: f64 = 0.6;
 
-/// Factors on the particle mesh size and on `min_quality` of the successive
-/// attempts of a remesh.
-pub const REMESH_ATTEMPTS: [(f64, f64); 4] = [(1.0, 1.0), (0.9, 1.0), (1.1, 1.0), (1.0, 0.2)];
+/// The successive attempts of a remesh: gmsh's volume algorithm, and factors on
+/// the particle mesh size and on `min_quality`. HXT comes second: where the
+/// Delaunay mesh of a thin rim fails the quality check, HXT's usually passes.
+pub const REMESH_ATTEMPTS: [(VolumeAlgorithm, f64, f64); 5] = [
+    (VolumeAlgorithm::Delaunay, 1.0, 1.0),
+    (VolumeAlgorithm::Hxt, 1.0, 1.0),
+    (VolumeAlgorithm::Delaunay, 0.9, 1.0),
+    (VolumeAlgorithm::Delaunay, 1.1, 1.0),
+    (VolumeAlgorithm::Hxt, 1.0, 0.2),
+];
 
 /// At a remesh, new particle vertices may lie this fraction of the particle mesh
 /// size outside the old particle and still take the closest old value (the
@@ -861,25 +868,59 @@ impl Simulation {
         use crate::ale::transfer::{TransferOptions, TransferPlan};
         let t = Instant::now();
         // A remesh that fails (a sliver, a fold the repair cannot undo) is tried
-        // again with slightly different particle sizes (another triangulation),
-        // and last with a lower quality bar.
-        let mut attempt = 0;
-        let remeshed = loop {
-            let (size_factor, quality_factor) = REMESH_ATTEMPTS[attempt];
+        // again with HXT, then with slightly different particle sizes (another
+        // triangulation), and last with a lower quality bar. A mesh that passes
+        // but starts with a curved cell below `remesh_quality` (which the next
+        // steps' motion may fold at once) is kept only if no later attempt does
+        // better.
+        let good_det_j = self.params.remesh_quality;
+        let mut best: Option<(f64, crate::ale::remesh::Remeshed)> = None;
+        let mut last_error = None;
+        for (attempt, &(volume_algorithm, size_factor, quality_factor)) in
+            REMESH_ATTEMPTS.iter().enumerate()
+        {
+            if quality_factor < 1.0 && best.is_some() {
+                break; // the lowered bar is for when nothing else passed
+            }
             let mut sizes = self.params.mesh;
             sizes.at_particle *= size_factor;
+            let mesher = Gmsh {
+                volume_algorithm,
+                ..Gmsh::default()
+            };
             match crate::ale::remesh::remesh(
                 &self.state.mesh,
-                &Gmsh::default(),
+                &mesher,
                 &sizes,
                 quality_factor * self.params.min_quality,
             ) {
-                Ok(r) => break r,
-                Err(e) if attempt + 1 < REMESH_ATTEMPTS.len() && e.is_retryable() => {
-                    attempt += 1;
+                Ok(r) => {
+                    let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
+                    if crate::ale::trace_remesh() && det_j < good_det_j {
+                        eprintln!(
+                            "remesh trace: attempt {attempt} ({volume_algorithm:?}) starts at det J ratio {det_j:.3}"
+                        );
+                    }
+                    if best.as_ref().is_none_or(|(b, _)| det_j > *b) {
+                        best = Some((det_j, r));
+                    }
+                    if det_j >= good_det_j {
+                        break;
+                    }
                 }
-                Err(e) => return Err(e.into()),
+                Err(e) if attempt + 1 < REMESH_ATTEMPTS.len() && e.is_retryable() => {
+                    last_error = Some(e);
+                }
+                Err(e) => {
+                    last_error = Some(e);
+                    break;
+                }
             }
+        }
+        let remeshed = match (best, last_error) {
+            (Some((_, r)), _) => r,
+            (None, Some(e)) => return Err(e.into()),
+            (None, None) => return Err(crate::ale::remesh::RemeshError::NoParticleSurface.into()),
         };
         let new_mesh = remeshed.mesh;
         // A remeshed (or repaired) surface is the old one to within a small
@@ -1125,7 +1166,7 @@ fn subdomain_node_value<const N: usize>(
 /// The lowest radius ratio ever accepted: that of a fresh mesh on the last remesh
 /// attempt, [`REMESH_ATTEMPTS`]' last quality factor times `min_quality`.
 pub fn quality_floor(params: &Parameters) -> f64 {
-    REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].1 * params.min_quality
+    REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].2 * params.min_quality
 }
 
 /// Why a mesh of health `health` may not be stepped on, if it may not: a curved
