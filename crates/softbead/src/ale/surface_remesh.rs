@@ -221,14 +221,20 @@ impl ReferenceSurface {
 }
 
 /// The target edge length over the surface: `h`, and less where the particle is
-/// thin. At each vertex the thickness `t` is the distance along the inward
-/// vertex normal to the opposite side (a ray cast through the flat triangles);
-/// the local size is `clamp(t, `[`MIN_SIZE_FRACTION`]` h, h)`, graded so that it
-/// grows by at most [`SIZE_GRADING`] per unit distance. So the flattened tips of
-/// a strongly deformed particle get surface edges about as long as they are
-/// thick, and the cells the volume mesher puts across them are not slivers of four
-/// surface vertices. A query point takes the size of the nearest vertex (of the
-/// surface as it was when the field was made).
+/// thin or strongly curved. At each vertex the thickness `t` is the distance along
+/// the inward vertex normal to the opposite side (a ray cast through the flat
+/// triangles) and `κ` the largest curvature of its edges; the local size is
+/// `min(clamp(t, `[`MIN_SIZE_FRACTION`]` h, h), clamp(`[`CURVATURE_SIZE`]`/κ,
+/// `[`MIN_CURVATURE_SIZE_FRACTION`]` h, h))`, graded so that it grows by at most
+/// [`SIZE_GRADING`] per unit distance. So the flattened tips of a strongly
+/// deformed particle get surface edges about as long as they are thick, and the
+/// cells the volume mesher puts across them are not slivers of four surface
+/// vertices; and a sharp tip gets edges that bend by at most about 30°, so the
+/// cells of four surface vertices there do not start nearly folded (at Ca 0.5,
+/// confinement 0.7 without the curvature limit every fresh mesh at strain 5.6
+/// started at `det J` ratio 0.06–0.14 and folded within a step; with it the run
+/// went on, docs/VALIDATION.md). A query point takes the size of the nearest vertex
+/// (of the surface as it was when the field was made).
 struct SizeField {
     h: f64,
     vertices: Vec<Point>,
@@ -236,8 +242,13 @@ struct SizeField {
     grid: Option<BinGrid>,
 }
 
-/// Smallest local size, relative to `h`.
+/// Smallest local size from the thickness, relative to `h`.
 pub const MIN_SIZE_FRACTION: f64 = 0.4;
+/// The local size is at most this over the largest curvature of the vertex's edges
+/// (`κ = 8 · sagitta / length²`)…
+pub const CURVATURE_SIZE: f64 = 0.5;
+/// …but not less than this fraction of `h`.
+pub const MIN_CURVATURE_SIZE_FRACTION: f64 = 0.15;
 /// Largest growth of the local size per unit distance.
 pub const SIZE_GRADING: f64 = 0.5;
 
@@ -281,9 +292,30 @@ impl SizeField {
                     .fold(f64::INFINITY, f64::min)
             })
             .collect();
+        // Largest curvature of each vertex's edges, κ = 8 · sagitta / length².
+        let mut curvature = vec![0.0f64; s.points.len()];
+        for t in &live {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                let (pa, pb) = (s.points[a as usize], s.points[b as usize]);
+                let l = norm(sub(pb, pa));
+                let sag = norm(sub(s.edge_nodes[&key(a, b)], lerp3(pa, pb, 0.5)));
+                let k = 8.0 * sag / (l * l);
+                curvature[a as usize] = curvature[a as usize].max(k);
+                curvature[b as usize] = curvature[b as usize].max(k);
+            }
+        }
         let raw: Vec<f64> = thickness
             .iter()
-            .map(|&t| t.clamp(MIN_SIZE_FRACTION * h, h))
+            .zip(&curvature)
+            .map(|(&t, &k)| {
+                let by_thickness = t.clamp(MIN_SIZE_FRACTION * h, h);
+                let by_curvature = if k > 0.0 {
+                    (CURVATURE_SIZE / k).clamp(MIN_CURVATURE_SIZE_FRACTION * h, h)
+                } else {
+                    h
+                };
+                by_thickness.min(by_curvature)
+            })
             .collect();
         let thin: Vec<usize> = (0..raw.len()).filter(|&v| raw[v] < h).collect();
         let sizes: Vec<f64> = s
