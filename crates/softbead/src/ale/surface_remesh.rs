@@ -110,6 +110,11 @@ fn lerp3(a: Point, b: Point, t: f64) -> Point {
     std::array::from_fn(|k| a[k] + t * (b[k] - a[k]))
 }
 
+/// Distance of the edge node `node` from the middle of the chord `pa`–`pb`.
+fn sagitta(pa: Point, pb: Point, node: Point) -> f64 {
+    norm(sub(node, lerp3(pa, pb, 0.5)))
+}
+
 fn flat_normal(p: [Point; 3]) -> Point {
     cross(sub(p[1], p[0]), sub(p[2], p[0]))
 }
@@ -298,7 +303,7 @@ impl SizeField {
             for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
                 let (pa, pb) = (s.points[a as usize], s.points[b as usize]);
                 let l = norm(sub(pb, pa));
-                let sag = norm(sub(s.edge_nodes[&key(a, b)], lerp3(pa, pb, 0.5)));
+                let sag = sagitta(pa, pb, s.edge_nodes[&key(a, b)]);
                 let k = 8.0 * sag / (l * l);
                 curvature[a as usize] = curvature[a as usize].max(k);
                 curvature[b as usize] = curvature[b as usize].max(k);
@@ -416,8 +421,7 @@ fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
 fn exceeds_split_thresholds(h: f64, pa: Point, pb: Point, node: Point, factor: f64) -> bool {
     let l = norm(sub(pb, pa));
     l > factor * SPLIT_LENGTH * h
-        || (l > BULGE_MIN_LENGTH * h
-            && norm(sub(node, lerp3(pa, pb, 0.5))) / l > factor * SPLIT_BULGE)
+        || (l > BULGE_MIN_LENGTH * h && sagitta(pa, pb, node) / l > factor * SPLIT_BULGE)
 }
 
 /// Why the six-node `triangles` need [`CurvedSurface::remesh`] with target size
@@ -431,7 +435,7 @@ pub fn needs_remesh(triangles: &[[Point; 6]], h: f64) -> Option<String> {
             .find_map(|&(a, b, e)| {
                 exceeds_split_thresholds(h, x[a], x[b], x[e], TRIGGER_FACTOR).then(|| {
                     let l = norm(sub(x[b], x[a]));
-                    let bulge = norm(sub(x[e], lerp3(x[a], x[b], 0.5))) / l;
+                    let bulge = sagitta(x[a], x[b], x[e]) / l;
                     format!("surface edge of length {l:.3} (target {h}) with bulge {bulge:.3}")
                 })
             })

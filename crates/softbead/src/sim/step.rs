@@ -917,8 +917,8 @@ impl Simulation {
                 }
             }
         }
-        let remeshed = match (best, last_error) {
-            (Some((_, r)), _) => r,
+        let (fresh_det_j, remeshed) = match (best, last_error) {
+            (Some(best), _) => best,
             (None, Some(e)) => return Err(e.into()),
             (None, None) => return Err(crate::ale::remesh::RemeshError::NoParticleSurface.into()),
         };
@@ -965,8 +965,7 @@ impl Simulation {
                 plan.apply(&g_flat)?.iter().map(unflatten).collect();
         }
         self.state.reference_vertices = new_mesh.linear.vertices.clone();
-        self.state.fresh_relative_det_j =
-            Some(crate::ale::remesh::mesh_health(&new_mesh).min_relative_det_j);
+        self.state.fresh_relative_det_j = Some(fresh_det_j);
         self.state.mesh = new_mesh;
         self.state.num_remeshes += 1;
         self.state.stokes_history = None;
