@@ -145,6 +145,7 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
             far: config.mesh.size_far,
             grading_distance: config.mesh.grading_distance,
         },
+        point_symmetric_mesh: config.mesh.point_symmetric,
         remesh_quality: config.mesh.remesh_quality,
         min_quality: config.mesh.min_quality,
         stokes_solver,

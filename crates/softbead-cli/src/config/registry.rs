@@ -471,6 +471,16 @@ pub const KEYS: &[KeySpec] = &[
     },
     KeySpec {
         section: "mesh",
+        name: "point_symmetric",
+        path: "mesh.point_symmetric",
+        kind: Kind::Bool,
+        default: DefaultValue::Bool(true),
+        unit: "-",
+        meaning: "a particle that starts on the mid-plane (particle.initial_y = 0) gets an initial mesh that is point-symmetric about its centre, so it cannot drift off the mid-plane (ignored off the mid-plane; a remesh does not keep the symmetry)",
+        relations: &[],
+    },
+    KeySpec {
+        section: "mesh",
         name: "remesh_quality",
         path: "mesh.remesh_quality",
         kind: float(Open(0.0), Open(1.0)),

@@ -178,6 +178,8 @@ pub struct MeshConfig {
     pub size_far: f64,
     /// Distance over which the edge length grows from size_particle to size_far (in R); default 2.0; > 0.
     pub grading_distance: f64,
+    /// A particle that starts on the mid-plane gets a point-symmetric initial mesh (true or false); default true.
+    pub point_symmetric: bool,
     /// Radius-ratio quality below which the moving mesh is regenerated (dimensionless); default 0.15; in (0, 1).
     pub remesh_quality: f64,
     /// Radius-ratio quality below which a freshly generated mesh is refused (dimensionless); default 0.05; in (0, 1), and <= mesh.remesh_quality.
@@ -190,6 +192,7 @@ impl Default for MeshConfig {
             size_particle: 0.2,
             size_far: 0.8,
             grading_distance: 2.0,
+            point_symmetric: true,
             remesh_quality: 0.15,
             min_quality: 0.05,
         }

@@ -66,7 +66,7 @@ const FIRST_INSIDE_POINT: usize = 1001;
 /// surface to `at_particle` one `at_particle` deep: a strongly deformed particle's
 /// thin tips then have vertices inside, not only cells spanning four surface
 /// vertices (which fold against the curved surface).
-const INNER_LAYER_SIZE: f64 = 0.6;
+pub(super) const INNER_LAYER_SIZE: f64 = 0.6;
 const SURFACE_FILE: &str = "particle.msh";
 const OUTPUT_FILE: &str = "out.msh";
 
@@ -181,10 +181,22 @@ impl Gmsh {
     ) -> Result<TetMesh, MeshError> {
         let images = periodic_images(domain, particle, sizes);
         write_file(&dir.join(SURFACE_FILE), &surface_msh(particle, &images))?;
-        write_file(
-            &dir.join(GEO_FILE),
-            &geo_script(domain, sizes, images.len(), inside, self.volume_algorithm),
-        )?;
+        let script = geo_script(domain, sizes, images.len(), inside, self.volume_algorithm);
+        let (msh, output_path) = self.run_script(dir, &script)?;
+        let mesh =
+            assemble(domain, particle, &msh).map_err(|reason| MeshError::OutputUnreadable {
+                path: output_path.clone(),
+                line: 0,
+                reason,
+            })?;
+        verify_mesh(&mesh, particle)?;
+        Ok(mesh)
+    }
+
+    /// Writes `script` to `dir/domain.geo`, runs gmsh on it in `dir` and reads the
+    /// MSH 2.2 output; returns it with the output's path (for error messages).
+    pub(super) fn run_script(&self, dir: &Path, script: &str) -> Result<(Msh, PathBuf), MeshError> {
+        write_file(&dir.join(GEO_FILE), script)?;
         let output_path = dir.join(OUTPUT_FILE);
         // A stale output from an earlier run in a kept directory must not be read.
         if output_path.exists() {
@@ -233,14 +245,7 @@ impl Gmsh {
             line,
             reason,
         })?;
-        let mesh =
-            assemble(domain, particle, &msh).map_err(|reason| MeshError::OutputUnreadable {
-                path: output_path.clone(),
-                line: 0,
-                reason,
-            })?;
-        verify_mesh(&mesh, particle)?;
-        Ok(mesh)
+        Ok((msh, output_path))
     }
 
     fn spawn_error(&self, e: std::io::Error) -> MeshError {
@@ -493,18 +498,18 @@ fn output_tail(stdout: &[u8], stderr: &[u8]) -> String {
 
 /// What we read from an MSH 2.2 file: nodes and the elements we use.
 #[derive(Debug, Default)]
-struct Msh {
+pub(super) struct Msh {
     /// Node tags and coordinates, in file order.
-    nodes: Vec<(u64, Point)>,
+    pub(super) nodes: Vec<(u64, Point)>,
     /// Tetrahedra: node tags and physical tag.
-    tets: Vec<([u64; 4], i64)>,
+    pub(super) tets: Vec<([u64; 4], i64)>,
     /// Triangles: node tags and physical tag.
     triangles: Vec<([u64; 3], i64)>,
 }
 
 /// Parses an ASCII MSH 2.2 file; unknown sections are skipped. Errors carry the
 /// 1-based line number and the reason.
-fn parse_msh22(text: &str) -> Result<Msh, (usize, String)> {
+pub(super) fn parse_msh22(text: &str) -> Result<Msh, (usize, String)> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim()));
     let mut msh = Msh::default();
     let mut seen_format = false;
@@ -765,13 +770,13 @@ fn write_file(path: &Path, text: &str) -> Result<(), MeshError> {
 
 /// The directory gmsh works in: the caller's (kept) or a fresh scratch directory
 /// (removed on drop).
-struct WorkDir {
+pub(super) struct WorkDir {
     path: PathBuf,
     remove: bool,
 }
 
 impl WorkDir {
-    fn new(keep: Option<&Path>) -> Result<Self, MeshError> {
+    pub(super) fn new(keep: Option<&Path>) -> Result<Self, MeshError> {
         if let Some(dir) = keep {
             std::fs::create_dir_all(dir).map_err(|source| MeshError::Io {
                 path: dir.to_path_buf(),
@@ -795,7 +800,7 @@ impl WorkDir {
         }
     }
 
-    fn path(&self) -> &Path {
+    pub(super) fn path(&self) -> &Path {
         &self.path
     }
 }

@@ -32,6 +32,7 @@ pub mod quadratic;
 pub mod quality;
 pub mod structured;
 pub mod surface;
+pub mod symmetric;
 
 pub use quadratic::QuadraticMesh;
 

@@ -84,6 +84,12 @@ pub struct Parameters {
     pub devss_viscosity: f64,
     /// Target mesh sizes.
     pub mesh: MeshSizes,
+    /// Whether a particle that starts on the mid-plane gets an initial mesh that
+    /// is point-symmetric about its centre ([`crate::mesh::symmetric`]), so
+    /// that it cannot drift off the mid-plane (false in checkpoints written
+    /// before the choice existed; it only matters at the start).
+    #[serde(default)]
+    pub point_symmetric_mesh: bool,
     /// Radius ratio below which the mesh is rebuilt.
     pub remesh_quality: f64,
     /// Radius ratio below which a new mesh is refused.
@@ -131,6 +137,7 @@ impl Default for Parameters {
                 far: 0.8,
                 grading_distance: 2.0,
             },
+            point_symmetric_mesh: true,
             remesh_quality: 0.15,
             min_quality: 0.05,
             stokes_solver: StokesSolverKind::Auto,

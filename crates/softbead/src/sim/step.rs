@@ -250,8 +250,14 @@ impl Simulation {
         let height = params.height();
         let domain = BoxDomain::new(params.length_x, height, params.length_z);
         let centre = [0.0, params.initial_y * height, 0.0];
-        let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
-        let lin = Gmsh::default().mesh(&domain, &surface, &params.mesh)?;
+        let lin = if params.point_symmetric_mesh && params.initial_y == 0.0 {
+            Gmsh::default()
+                .point_symmetric_sphere(&domain, 1.0, &params.mesh)?
+                .0
+        } else {
+            let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
+            Gmsh::default().mesh(&domain, &surface, &params.mesh)?
+        };
         crate::mesh::quality::check_quality(&lin, params.min_quality)?;
         let mesh = QuadraticMesh::curved(lin, move |p: Point| {
             let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];

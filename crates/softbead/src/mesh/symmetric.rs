@@ -1,0 +1,591 @@
+//! A particle-conforming mesh that is point-symmetric about the centre of a
+//! mid-plane particle.
+//!
+//! With the particle's centre `c` at the centre of the box, the problem is
+//! invariant under the inversion `P: x ↦ 2c − x` (with the periodic
+//! identifications): `P` maps the box, the sphere and the two walls onto
+//! themselves, and the shear flow `u = (y, 0, 0)` onto itself (`−u(P x) = u(x)`).
+//! On a mesh that `P` maps onto itself every assembled operator commutes with `P`
+//! (the quadrature rules are symmetric under vertex permutations), so the discrete
+//! solution keeps the symmetry to the solver's tolerance, and a particle that
+//! starts on the mid-plane stays there: `y_c`, which `P` reverses, is zero by
+//! construction, whatever the discretisation error. On an unsymmetric mesh the same
+//! run drifts with that error (docs/VALIDATION.md, "Mid-plane drift").
+//!
+//! **Construction.** gmsh (OpenCASCADE kernel) meshes the half `x ≥ c_x` of the box
+//! and of the ball. `P` maps two faces of that half into themselves: `x = c_x`
+//! (`(y, z) ↦ (−y, −z)` about the centre) and `x = c_x + Lx/2`, which it maps onto
+//! the periodic partner of `x = c_x − Lx/2` (again `(y, z) ↦ (−y, −z)`). Each is
+//! split along `y = 0`, the dividing line cut at `z = c_z` so that no curve maps
+//! onto itself, and the half `y < 0` is declared the image of the half `y > 0`
+//! under the rotation by π about the x axis (`Periodic Surface … Affine`), so gmsh
+//! copies its triangulation; `z = +Lz/2` is the translate of `z = −Lz/2`. The other
+//! half of the box is the image `P` of the meshed one; the two share the nodes of
+//! `x = c_x`, whose coordinates are made exactly symmetric. The particle surface is
+//! the set of faces between particle and matrix cells; its points come first.
+//!
+//! The sizes follow [`super::gmsh`]'s formula, with the distance to the sphere in
+//! closed form (`d = |x − c| − R`, and its periodic images'): `at_particle` at the
+//! surface, growing linearly to `far` over `grading_distance` outside, and from
+//! 0.6 `at_particle` at the surface to `at_particle` one `at_particle` deep inside.
+//! gmsh's 2D meshes come out at about the size factor times the field while its
+//! volume cells overshoot by about the inverse, so on the sphere and on the plane
+//! `x = c_x` (surfaces inside the volume) the field is divided by the size factor:
+//! their triangles then match the volume's cells and the geodesic sphere of the
+//! unsymmetric mesher.
+
+use super::gmsh::{Gmsh, Msh, WorkDir, INNER_LAYER_SIZE, MATRIX_VOLUME, PARTICLE_VOLUME};
+use super::mesher::{check_particle_in_box, verify_mesh, MeshError, MeshSizes};
+use super::surface::SurfaceMesh;
+use super::{BoxDomain, Point, Subdomain, TetMesh};
+use std::collections::HashMap;
+use std::fmt::Write as _;
+
+impl Gmsh {
+    /// A mesh of `domain` around the sphere of `radius` at the box's centre, mapped
+    /// onto itself by the inversion about that centre (module docs); returns it
+    /// with its particle surface, whose points are the mesh's first vertices. Uses
+    /// gmsh's classic Delaunay whatever [`Gmsh::volume_algorithm`] says.
+    pub fn point_symmetric_sphere(
+        &self,
+        domain: &BoxDomain,
+        radius: f64,
+        sizes: &MeshSizes,
+    ) -> Result<(TetMesh, SurfaceMesh), MeshError> {
+        let centre = [domain.centre_xz[0], 0.0, domain.centre_xz[1]];
+        // The same checks as the other mesher's, on the sphere it would get.
+        let probe = SurfaceMesh::sphere(centre, radius, sizes.at_particle)?;
+        check_particle_in_box(domain, &probe, sizes)?;
+        let dir = WorkDir::new(self.keep_files.as_deref())?;
+        let script = symmetric_geo_script(domain, radius, sizes);
+        let (msh, output_path) = self.run_script(dir.path(), &script)?;
+        drop(dir);
+        let (mesh, surface) =
+            assemble_symmetric(domain, &msh).map_err(|reason| MeshError::OutputUnreadable {
+                path: output_path,
+                line: 0,
+                reason,
+            })?;
+        verify_mesh(&mesh, &surface)?;
+        Ok((mesh, surface))
+    }
+}
+
+/// The gmsh script of the half `x ≥ 0` (coordinates relative to the box centre).
+fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> String {
+    let (lx, h, lz, r) = (domain.length_x, domain.height, domain.length_z, radius);
+    let (hx, hh, hz) = (0.5 * lx, 0.5 * h, 0.5 * lz);
+    let e = 1e-6 * lx.max(h).max(lz);
+    let bb = |lo: Point, hi: Point| {
+        format!(
+            "BoundingBox{{{:e}, {:e}, {:e}, {:e}, {:e}, {:e}}}",
+            lo[0] - e,
+            lo[1] - e,
+            lo[2] - e,
+            hi[0] + e,
+            hi[1] + e,
+            hi[2] + e
+        )
+    };
+    let mut s = String::new();
+    let w = &mut s;
+    let _ = writeln!(w, "// softbead: half of a point-symmetric particle mesh");
+    let _ = writeln!(w, "SetFactory(\"OpenCASCADE\");");
+    let _ = writeln!(
+        w,
+        "Box(1) = {{0, {:e}, {:e}, {hx:e}, {h:e}, {lz:e}}};",
+        -hh, -hz
+    );
+    let _ = writeln!(w, "Sphere(2) = {{0, 0, 0, {r:e}}};");
+    let _ = writeln!(
+        w,
+        "Box(4) = {{0, {:e}, {:e}, {:e}, {:e}, {:e}}};",
+        -2.0 * r,
+        -2.0 * r,
+        2.0 * r,
+        4.0 * r,
+        4.0 * r
+    );
+    let _ = writeln!(
+        w,
+        "BooleanIntersection(3) = {{ Volume{{2}}; Delete; }}{{ Volume{{4}}; Delete; }};"
+    );
+    // The dividing lines y = 0 of the faces x = 0 and x = Lx/2, cut at z = 0.
+    for (k, x) in [0.0, hx].into_iter().enumerate() {
+        let p = 101 + 3 * k;
+        let _ = writeln!(w, "Point({p}) = {{{x:e}, 0, {:e}}};", -hz);
+        let _ = writeln!(w, "Point({}) = {{{x:e}, 0, 0}};", p + 1);
+        let _ = writeln!(w, "Point({}) = {{{x:e}, 0, {hz:e}}};", p + 2);
+        let l = 101 + 2 * k;
+        let _ = writeln!(w, "Line({l}) = {{{p}, {}}};", p + 1);
+        let _ = writeln!(w, "Line({}) = {{{}, {}}};", l + 1, p + 1, p + 2);
+    }
+    let _ = writeln!(
+        w,
+        "v() = BooleanFragments{{ Volume{{1, 3}}; Delete; }}{{ Curve{{101:104}}; Delete; }};"
+    );
+    let _ = writeln!(w, "part() = Volume In {};", bb([0.0, -r, -r], [r, r, r]));
+    let _ = writeln!(w, "liquid() = v(); liquid() -= {{part()}};");
+    let _ = writeln!(w, "Physical Volume({MATRIX_VOLUME}) = {{liquid()}};");
+    let _ = writeln!(w, "Physical Volume({PARTICLE_VOLUME}) = {{part()}};");
+    // Rotation by π about the x axis: (x, y, z) ↦ (x, −y, −z).
+    let rotation = "{1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 1}";
+    for (k, x) in [0.0, hx].into_iter().enumerate() {
+        let _ = writeln!(
+            w,
+            "up{k}() = Surface In {};",
+            bb([x, 0.0, -hz], [x, hh, hz])
+        );
+        let _ = writeln!(
+            w,
+            "down{k}() = Surface In {};",
+            bb([x, -hh, -hz], [x, 0.0, hz])
+        );
+        if k == 0 {
+            // The particle's cross-section and the liquid's part of x = 0 separately.
+            let _ = writeln!(
+                w,
+                "disc_up() = Surface In {};",
+                bb([0.0, 0.0, -r], [0.0, r, r])
+            );
+            let _ = writeln!(
+                w,
+                "disc_down() = Surface In {};",
+                bb([0.0, -r, -r], [0.0, 0.0, r])
+            );
+            let _ = writeln!(w, "up0() -= disc_up(); down0() -= disc_down();");
+            let _ = writeln!(
+                w,
+                "Periodic Surface{{disc_down()}} = {{disc_up()}} Affine {rotation};"
+            );
+        }
+        let _ = writeln!(
+            w,
+            "Periodic Surface{{down{k}()}} = {{up{k}()}} Affine {rotation};"
+        );
+    }
+    let _ = writeln!(
+        w,
+        "zlo() = Surface In {};",
+        bb([0.0, -hh, -hz], [hx, hh, -hz])
+    );
+    let _ = writeln!(
+        w,
+        "zhi() = Surface In {};",
+        bb([0.0, -hh, hz], [hx, hh, hz])
+    );
+    let _ = writeln!(
+        w,
+        "Periodic Surface{{zhi()}} = {{zlo()}} Translate {{0, 0, {lz:e}}};"
+    );
+    // Size field (module docs).
+    let factor = super::gmsh::SIZE_FACTOR;
+    let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
+    let distance = |shift: [f64; 2]| {
+        format!(
+            "(Sqrt((x-({:e}))^2+y^2+(z-({:e}))^2)-{r:e})",
+            shift[0], shift[1]
+        )
+    };
+    // On the sphere and the plane x = 0 the field is divided by the size factor.
+    let eps = 1e-9 * r;
+    let on_inner_surface = format!(
+        "(1+{:e}*Max(Max(1-Fabs({})/{eps:e},0),Max(1-Fabs(x)/{eps:e},0)))",
+        1.0 / factor - 1.0,
+        distance([0.0, 0.0])
+    );
+    let mut outside = Vec::new();
+    for shift in sphere_images(domain, radius, sizes) {
+        let f = 10 + outside.len();
+        let _ = writeln!(w, "Field[{f}] = MathEval;");
+        let _ = writeln!(
+            w,
+            "Field[{f}].F = \"({at:e}+{:e}*Min(Max({},0)/{g:e},1))*{on_inner_surface}\";",
+            far - at,
+            distance(shift)
+        );
+        outside.push(f.to_string());
+    }
+    let _ = writeln!(w, "Field[1] = MathEval;");
+    let _ = writeln!(
+        w,
+        "Field[1].F = \"{:e}*(1+{:e}*Min(Max(-{},0)/{at:e},1))*{on_inner_surface}\";",
+        INNER_LAYER_SIZE * at,
+        1.0 / INNER_LAYER_SIZE - 1.0,
+        distance([0.0, 0.0])
+    );
+    let _ = writeln!(w, "Field[2] = Restrict;");
+    let _ = writeln!(w, "Field[2].InField = 1;");
+    let _ = writeln!(w, "Field[2].VolumesList = {{part()}};");
+    let _ = writeln!(w, "Field[3] = Min;");
+    let _ = writeln!(w, "Field[3].FieldsList = {{2, {}}};", outside.join(", "));
+    let _ = writeln!(w, "Background Field = 3;");
+    let _ = writeln!(w, "Mesh.MeshSizeExtendFromBoundary = 0;");
+    let _ = writeln!(w, "Mesh.MeshSizeFromPoints = 0;");
+    let _ = writeln!(w, "Mesh.MeshSizeFromCurvature = 0;");
+    let _ = writeln!(w, "Mesh.MeshSizeMax = {far:e};");
+    let _ = writeln!(w, "Mesh.Algorithm = 6; // Frontal-Delaunay (2D)");
+    let _ = writeln!(w, "Mesh.Algorithm3D = 1; // Delaunay");
+    let _ = writeln!(w, "Mesh.Optimize = 1;");
+    let _ = writeln!(w, "Mesh.MeshSizeFactor = {factor:e};");
+    s
+}
+
+/// The sphere itself (shift `(0, 0)`) and the periodic images `(i Lx, k Lz)` within
+/// `grading_distance` of the box, as (x, z) shifts relative to the centre.
+fn sphere_images(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> Vec<[f64; 2]> {
+    let mut shifts = vec![[0.0, 0.0]];
+    for i in -1i32..=1 {
+        for k in -1i32..=1 {
+            if i == 0 && k == 0 {
+                continue;
+            }
+            let gap_x = if i == 0 {
+                0.0
+            } else {
+                0.5 * domain.length_x - radius
+            };
+            let gap_z = if k == 0 {
+                0.0
+            } else {
+                0.5 * domain.length_z - radius
+            };
+            if gap_x.max(gap_z) < sizes.grading_distance {
+                shifts.push([
+                    f64::from(i) * domain.length_x,
+                    f64::from(k) * domain.length_z,
+                ]);
+            }
+        }
+    }
+    shifts
+}
+
+/// Points on a plane, found again by their two in-plane coordinates.
+struct PlaneIndex {
+    quantum: f64,
+    cells: HashMap<[i64; 2], Vec<usize>>,
+}
+
+impl PlaneIndex {
+    fn new(quantum: f64) -> Self {
+        PlaneIndex {
+            quantum,
+            cells: HashMap::new(),
+        }
+    }
+
+    fn key(&self, p: [f64; 2]) -> [i64; 2] {
+        p.map(|x| (x / self.quantum).round() as i64)
+    }
+
+    fn insert(&mut self, p: [f64; 2], index: usize) {
+        let key = self.key(p);
+        self.cells.entry(key).or_default().push(index);
+    }
+
+    /// The inserted point within `tol` of `p`, if any.
+    fn find(&self, p: [f64; 2], tol: f64, points: &[Point], axes: [usize; 2]) -> Option<usize> {
+        let k = self.key(p);
+        for dy in -1..=1 {
+            for dz in -1..=1 {
+                for &i in self
+                    .cells
+                    .get(&[k[0] + dy, k[1] + dz])
+                    .into_iter()
+                    .flatten()
+                {
+                    let q = points[i];
+                    if (q[axes[0]] - p[0]).abs() <= tol && (q[axes[1]] - p[1]).abs() <= tol {
+                        return Some(i);
+                    }
+                }
+            }
+        }
+        None
+    }
+}
+
+/// The whole mesh from gmsh's half (module docs): coordinates snapped and made
+/// exactly symmetric on the planes that `P` maps into themselves, the half's image
+/// added, the particle surface extracted and its points put first.
+fn assemble_symmetric(domain: &BoxDomain, msh: &Msh) -> Result<(TetMesh, SurfaceMesh), String> {
+    let tol = domain.tolerance();
+    let half = [
+        0.5 * domain.length_x,
+        0.5 * domain.height,
+        0.5 * domain.length_z,
+    ];
+    // The half's used nodes, relative to the centre, snapped onto the planes.
+    let node_index: HashMap<u64, usize> = msh
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(i, (tag, _))| (*tag, i))
+        .collect();
+    let mut local = vec![u32::MAX; msh.nodes.len()];
+    let mut points: Vec<Point> = Vec::new();
+    let mut cells = Vec::with_capacity(2 * msh.tets.len());
+    let mut subdomains = Vec::with_capacity(2 * msh.tets.len());
+    for (tags, physical) in &msh.tets {
+        let subdomain = match *physical {
+            MATRIX_VOLUME => Subdomain::Matrix,
+            PARTICLE_VOLUME => Subdomain::Particle,
+            other => return Err(format!("tetrahedron {tags:?} has physical tag {other}")),
+        };
+        let mut cell = [0u32; 4];
+        for (c, tag) in cell.iter_mut().zip(tags) {
+            let &i = node_index
+                .get(tag)
+                .ok_or_else(|| format!("tetrahedron refers to missing node {tag}"))?;
+            if local[i] == u32::MAX {
+                let mut p = msh.nodes[i].1;
+                if p[0].abs() < tol {
+                    p[0] = 0.0;
+                }
+                for a in 0..3 {
+                    for side in [-half[a], half[a]] {
+                        if (p[a] - side).abs() < tol {
+                            p[a] = side;
+                        }
+                    }
+                }
+                if p[0] < 0.0 {
+                    return Err(format!("node {tag} at {p:?} lies outside the half x >= 0"));
+                }
+                points.push(p);
+                local[i] = (points.len() - 1) as u32;
+            }
+            *c = local[i];
+        }
+        cells.push(cell);
+        subdomains.push(subdomain);
+    }
+    if cells.is_empty() {
+        return Err("no tetrahedra".into());
+    }
+    // On x = 0 and x = Lx/2: the node at (−y, −z) of each node at (y, z), y > 0
+    // (or y = 0 < z), takes exactly those coordinates. On x = 0 that node is the
+    // image `P` of the other (`mirror`).
+    let mut mirror: HashMap<usize, usize> = HashMap::new();
+    for x in [0.0, half[0]] {
+        let mut index = PlaneIndex::new(1e3 * tol);
+        let on_plane: Vec<usize> = (0..points.len()).filter(|&i| points[i][0] == x).collect();
+        for &i in &on_plane {
+            index.insert([points[i][1], points[i][2]], i);
+        }
+        for &i in &on_plane {
+            let [_, y, z] = points[i];
+            if y > tol || (y.abs() <= tol && z > tol) {
+                let j = index
+                    .find([-y, -z], tol, &points, [1, 2])
+                    .ok_or_else(|| format!("the node at {:?} has no mirror image", points[i]))?;
+                points[j] = [x, -y, -z];
+                if x == 0.0 {
+                    mirror.insert(i, j);
+                    mirror.insert(j, i);
+                }
+            } else if y.abs() <= tol && z.abs() <= tol {
+                points[i] = [x, 0.0, 0.0];
+                if x == 0.0 {
+                    mirror.insert(i, i);
+                }
+            }
+        }
+    }
+    // The other half: P(p) = −p, sharing the nodes of x = 0.
+    let n = points.len();
+    let mut image = vec![0u32; n];
+    for i in 0..n {
+        image[i] = if points[i][0] == 0.0 {
+            *mirror
+                .get(&i)
+                .ok_or_else(|| format!("the node at {:?} has no mirror image", points[i]))?
+                as u32
+        } else {
+            points.push(points[i].map(|v| 0.0 - v));
+            (points.len() - 1) as u32
+        };
+    }
+    for k in 0..cells.len() {
+        cells.push(cells[k].map(|v| image[v as usize]));
+        subdomains.push(subdomains[k]);
+    }
+    let surface_faces = interface_faces(&points, &cells, &subdomains)?;
+    // Particle surface points first, in order of appearance.
+    let mut order = vec![u32::MAX; points.len()];
+    let mut vertices: Vec<Point> = Vec::with_capacity(points.len());
+    let mut renumber = |v: u32, vertices: &mut Vec<Point>| -> u32 {
+        if order[v as usize] == u32::MAX {
+            vertices.push(points[v as usize]);
+            order[v as usize] = (vertices.len() - 1) as u32;
+        }
+        order[v as usize]
+    };
+    let triangles: Vec<[u32; 3]> = surface_faces
+        .iter()
+        .map(|f| f.map(|v| renumber(v, &mut vertices)))
+        .collect();
+    let num_surface = vertices.len();
+    for v in 0..points.len() as u32 {
+        renumber(v, &mut vertices);
+    }
+    let centre = [domain.centre_xz[0], 0.0, domain.centre_xz[1]];
+    let shift = |p: Point| [p[0] + centre[0], p[1], p[2] + centre[2]];
+    let vertices: Vec<Point> = vertices.into_iter().map(shift).collect();
+    let cells: Vec<[u32; 4]> = cells.iter().map(|c| c.map(|v| order[v as usize])).collect();
+    let surface = SurfaceMesh {
+        points: vertices[..num_surface].to_vec(),
+        triangles,
+    };
+    Ok((TetMesh::new(*domain, vertices, cells, subdomains), surface))
+}
+
+/// The faces between particle and matrix cells, oriented out of the particle.
+fn interface_faces(
+    points: &[Point],
+    cells: &[[u32; 4]],
+    subdomains: &[Subdomain],
+) -> Result<Vec<[u32; 3]>, String> {
+    let mut owner: HashMap<[u32; 3], (usize, usize)> = HashMap::new();
+    let mut faces = Vec::new();
+    for (c, cell) in cells.iter().enumerate() {
+        for opposite in 0..4 {
+            let mut face = [0u32; 3];
+            let mut m = 0;
+            for (i, &v) in cell.iter().enumerate() {
+                if i != opposite {
+                    face[m] = v;
+                    m += 1;
+                }
+            }
+            let mut key = face;
+            key.sort_unstable();
+            match owner.remove(&key) {
+                None => {
+                    owner.insert(key, (c, opposite));
+                }
+                Some((other, other_opposite)) => {
+                    if subdomains[c] == subdomains[other] {
+                        continue;
+                    }
+                    let (pc, po) = if subdomains[c] == Subdomain::Particle {
+                        (c, opposite)
+                    } else {
+                        (other, other_opposite)
+                    };
+                    let cell = cells[pc];
+                    let mut f: Vec<u32> = (0..4).filter(|&i| i != po).map(|i| cell[i]).collect();
+                    let [a, b, d] = [f[0], f[1], f[2]].map(|v| points[v as usize]);
+                    let apex = points[cell[po] as usize];
+                    let u = super::sub(b, a);
+                    let v = super::sub(d, a);
+                    let normal = [
+                        u[1] * v[2] - u[2] * v[1],
+                        u[2] * v[0] - u[0] * v[2],
+                        u[0] * v[1] - u[1] * v[0],
+                    ];
+                    let out = super::sub(a, apex);
+                    if normal[0] * out[0] + normal[1] * out[1] + normal[2] * out[2] < 0.0 {
+                        f.swap(1, 2);
+                    }
+                    faces.push([f[0], f[1], f[2]]);
+                }
+            }
+        }
+    }
+    if faces.is_empty() {
+        return Err("no face separates the particle from the liquid".into());
+    }
+    Ok(faces)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::periodic::PeriodicMap;
+    use crate::mesh::quality::quality_report;
+
+    fn symmetric_mesh(domain: &BoxDomain, sizes: &MeshSizes) -> (TetMesh, SurfaceMesh) {
+        Gmsh::default()
+            .point_symmetric_sphere(domain, 1.0, sizes)
+            .unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Every cell's image under the inversion about `centre` is a cell (vertices
+    /// compared bit for bit about the origin, to 1e-12 about another centre).
+    fn assert_point_symmetric(mesh: &TetMesh, centre: Point) {
+        let exact = centre == [0.0; 3];
+        let key = |p: Point| {
+            p.map(|x| {
+                if exact {
+                    (x + 0.0).to_bits()
+                } else {
+                    (x * 1e12).round() as i64 as u64
+                }
+            })
+        };
+        let by_point: HashMap<[u64; 3], u32> = mesh
+            .vertices
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (key(*p), i as u32))
+            .collect();
+        let mirror = |v: u32| -> u32 {
+            let p = mesh.vertices[v as usize];
+            let q = [2.0 * centre[0] - p[0], -p[1], 2.0 * centre[2] - p[2]];
+            *by_point
+                .get(&key(q))
+                .unwrap_or_else(|| panic!("vertex {v} at {p:?} has no image at {q:?}"))
+        };
+        let mut cells: HashMap<[u32; 4], Subdomain> = HashMap::new();
+        for (c, cell) in mesh.cells.iter().enumerate() {
+            let mut k = *cell;
+            k.sort_unstable();
+            cells.insert(k, mesh.cell_subdomain[c]);
+        }
+        for (c, cell) in mesh.cells.iter().enumerate() {
+            let mut k = cell.map(mirror);
+            k.sort_unstable();
+            assert_eq!(cells.get(&k), Some(&mesh.cell_subdomain[c]), "cell {c}");
+        }
+    }
+
+    #[test]
+    fn the_mesh_is_mapped_onto_itself_by_the_inversion_and_conforms() {
+        let sizes = MeshSizes {
+            at_particle: 0.35,
+            far: 1.0,
+            grading_distance: 2.0,
+        };
+        let domain = BoxDomain::new(8.0, 4.0, 8.0);
+        let (mesh, surface) = symmetric_mesh(&domain, &sizes);
+        assert_point_symmetric(&mesh, [0.0; 3]);
+        surface.check_closed_outward().unwrap();
+        PeriodicMap::new(&mesh).unwrap();
+        // The sphere's triangles at about the asked size, the cells of usable quality.
+        let edges = surface.edge_length_stats();
+        assert!((0.8 * 0.35..1.1 * 0.35).contains(&edges.mean), "{edges:?}");
+        let report = quality_report(&mesh);
+        assert!(report.min_radius_ratio > 0.05, "{report:?}");
+        // A shifted box (the ALE frame's) is symmetric about its own centre.
+        let mut shifted = domain;
+        shifted.centre_xz = [0.75, -1.5];
+        let (mesh, _) = symmetric_mesh(&shifted, &sizes);
+        assert_point_symmetric(&mesh, [0.75, 0.0, -1.5]);
+    }
+
+    #[test]
+    fn a_short_box_grades_towards_the_periodic_images() {
+        let sizes = MeshSizes {
+            at_particle: 0.4,
+            far: 1.0,
+            grading_distance: 2.0,
+        };
+        let domain = BoxDomain::new(4.0, 4.0, 5.0);
+        assert_eq!(sphere_images(&domain, 1.0, &sizes).len(), 9);
+        let (mesh, _) = symmetric_mesh(&domain, &sizes);
+        assert_point_symmetric(&mesh, [0.0; 3]);
+        PeriodicMap::new(&mesh).unwrap();
+    }
+}
