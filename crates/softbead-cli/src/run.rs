@@ -146,11 +146,13 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
             grading_distance: config.mesh.grading_distance,
         },
         point_symmetric_mesh: config.mesh.point_symmetric,
+        mesh_seed: config.mesh.seed,
         remesh_quality: config.mesh.remesh_quality,
         min_quality: config.mesh.min_quality,
         stokes_solver,
         factor_precision: config.solver.factor_precision,
         rtol: config.solver.rtol,
+        liquid_supg: config.solver.supg,
         ..Parameters::default()
     })
 }

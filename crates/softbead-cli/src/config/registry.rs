@@ -248,6 +248,9 @@ pub const STOKES_METHODS: &[&str] = &["auto", "direct", "iterative"];
 /// The allowed values of `solver.factor_precision`.
 pub const FACTOR_PRECISIONS: &[&str] = &["single", "double"];
 
+/// The allowed values of `solver.supg`.
+pub const SUPG_PARAMETERS: &[&str] = &["steady", "transient"];
+
 const fn float(lower: Bound, upper: Bound) -> Kind {
     Kind::Float { lower, upper }
 }
@@ -471,6 +474,16 @@ pub const KEYS: &[KeySpec] = &[
     },
     KeySpec {
         section: "mesh",
+        name: "seed",
+        path: "mesh.seed",
+        kind: Kind::Integer { min: 1, max: 1_000_000 },
+        default: DefaultValue::Integer(1),
+        unit: "1",
+        meaning: "the mesher's random seed (gmsh's Mesh.RandomSeed): another seed gives another mesh of the same sizes, to measure how much a result depends on the particular mesh",
+        relations: &[],
+    },
+    KeySpec {
+        section: "mesh",
         name: "point_symmetric",
         path: "mesh.point_symmetric",
         kind: Kind::Bool,
@@ -519,6 +532,16 @@ pub const KEYS: &[KeySpec] = &[
         meaning: "precision of the direct solver's LDLT factors (single: about 40 % less memory \
                   and time in the solves; FGMRES in double precision reaches solver.rtol either \
                   way)",
+        relations: &[],
+    },
+    KeySpec {
+        section: "solver",
+        name: "supg",
+        path: "solver.supg",
+        kind: Kind::Choice(SUPG_PARAMETERS),
+        default: DefaultValue::Str("steady"),
+        unit: "-",
+        meaning: "SUPG parameter of the viscoelastic liquid's conformation transport: steady h/(2|w|), or transient ((2/dt)^2 + (2|w|/h)^2)^(-1/2), which at the usual dt leaves the transport nearly unstabilised",
         relations: &[],
     },
     KeySpec {

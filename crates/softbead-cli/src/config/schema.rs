@@ -11,6 +11,7 @@
 //! [`super::resolve`], which is the way to build a `Config` from user input.
 
 use serde::{Deserialize, Serialize};
+use softbead::fem::transport::SupgParameter;
 use softbead::la::direct::FactorPrecision;
 
 /// The fully resolved configuration of one run.
@@ -178,6 +179,8 @@ pub struct MeshConfig {
     pub size_far: f64,
     /// Distance over which the edge length grows from size_particle to size_far (in R); default 2.0; > 0.
     pub grading_distance: f64,
+    /// The mesher's random seed (gmsh's Mesh.RandomSeed) (dimensionless); default 1; integer in [1, 1000000].
+    pub seed: u32,
     /// A particle that starts on the mid-plane gets a point-symmetric initial mesh (true or false); default true.
     pub point_symmetric: bool,
     /// Radius-ratio quality below which the moving mesh is regenerated (dimensionless); default 0.15; in (0, 1).
@@ -192,6 +195,7 @@ impl Default for MeshConfig {
             size_particle: 0.2,
             size_far: 0.8,
             grading_distance: 2.0,
+            seed: 1,
             point_symmetric: true,
             remesh_quality: 0.15,
             min_quality: 0.05,
@@ -232,6 +236,8 @@ pub struct SolverConfig {
     pub factor_precision: FactorPrecision,
     /// Relative residual the iterative solvers reach (dimensionless); default 1e-7; in (0, 0.01].
     pub rtol: f64,
+    /// SUPG parameter of the liquid's conformation transport: "steady" or "transient"; default "steady".
+    pub supg: SupgParameter,
 }
 
 impl Default for SolverConfig {
@@ -240,6 +246,7 @@ impl Default for SolverConfig {
             stokes: StokesMethod::Auto,
             factor_precision: FactorPrecision::Single,
             rtol: 1e-7,
+            supg: SupgParameter::Steady,
         }
     }
 }

@@ -6,12 +6,20 @@
 //!
 //! ```text
 //!   Σ_K ∫_K (c/Δt + w·∇c) (ψ + δ_K w·∇ψ) = Σ_K ∫_K (cⁿ/Δt) (ψ + δ_K w·∇ψ)    ∀ψ,
-//!   δ_K = ((2/Δt)² + (2|w|/h_K)²)^(−1/2),   h_K = (6√2 |K|)^(1/3)
+//!   δ_K = ((2/Δt)² + (2|w|/h_K)²)^(−1/2)    (transient, [`SupgParameter::Transient`])
+//!   δ_K = h_K / (2|w|)                     (steady, [`SupgParameter::Steady`])
+//!   h_K = (6√2 |K|)^(1/3)
 //! ```
 //!
-//! (streamline-upwind Petrov–Galerkin, Brooks & Hughes 1982, with the
-//! time-dependent parameter of Shakib & Hughes 1991; `h_K` is the edge of the
-//! regular tetrahedron of the cell's volume). No inflow boundary condition is
+//! (streamline-upwind Petrov–Galerkin, Brooks & Hughes 1982; the transient
+//! parameter is Shakib & Hughes 1991's; `h_K` is the edge of the regular
+//! tetrahedron of the cell's volume). At the usual steps `2/Δt` dominates
+//! `2|w|/h` (50 against 3–6 in the liquid at Δt 0.04), so the transient
+//! parameter is about `Δt/2` and leaves the transport nearly plain Galerkin,
+//! whose dispersive error lifts a particle off the mid-plane on an unsymmetric
+//! mesh (docs/VALIDATION.md, "Mid-plane drift"); the steady parameter
+//! stabilises at every `Δt`, with an artificial streamline diffusion
+//! `δ|w|² = h|w|/2`. No inflow boundary condition is
 //! needed where `w·n = 0`, which holds on the particle surface (it moves with the
 //! material's normal velocity) and on the walls. All components share one matrix,
 //! factorised once per step.
@@ -23,6 +31,39 @@ use super::subdomain::SubdomainSpace;
 use crate::la::direct::{DirectError, SparseLu};
 use crate::la::CsrMatrix;
 use crate::mesh::QuadraticMesh;
+
+/// The SUPG parameter `δ_K` (module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SupgParameter {
+    /// `((2/Δt)² + (2|w|/h)²)^(−1/2)` (Shakib & Hughes).
+    #[default]
+    Transient,
+    /// `h/(2|w|)`, independent of `Δt` (Brooks & Hughes).
+    Steady,
+}
+
+impl SupgParameter {
+    /// `δ` for the step `dt`, the speed `|w|` and the cell size `h`.
+    #[inline]
+    pub fn delta(self, dt: f64, speed: f64, h: f64) -> f64 {
+        match self {
+            SupgParameter::Transient => {
+                1.0 / ((2.0 / dt).powi(2) + (2.0 * speed / h).powi(2)).sqrt()
+            }
+            SupgParameter::Steady if speed > 0.0 => h / (2.0 * speed),
+            SupgParameter::Steady => 0.0,
+        }
+    }
+
+    /// The name used in config files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SupgParameter::Transient => "transient",
+            SupgParameter::Steady => "steady",
+        }
+    }
+}
 
 /// A reusable SUPG transport solver on one subdomain.
 pub struct Transport {
@@ -43,11 +84,13 @@ impl Transport {
 
     /// One step of length `dt`: `old` holds `N` components per dof; `relative_velocity(cell, p2_values)`
     /// gives `w` at a quadrature point. Returns the new values.
+    #[allow(clippy::too_many_arguments)]
     pub fn step<const N: usize>(
         &mut self,
         space: &SubdomainSpace,
         mesh: &QuadraticMesh,
         dt: f64,
+        parameter: SupgParameter,
         old: &[[f64; N]],
         relative_velocity: impl Fn(usize, &[f64; P2_NODES]) -> [f64; 3] + Sync,
     ) -> Result<Vec<[f64; N]>, DirectError> {
@@ -80,7 +123,7 @@ impl Transport {
                         std::array::from_fn(|i| map.gradient(BARYCENTRIC_GRAD[i]));
                     let w = relative_velocity(c, &tab.p2[q]);
                     let speed = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-                    let delta = 1.0 / ((2.0 / dt).powi(2) + (2.0 * speed / h).powi(2)).sqrt();
+                    let delta = parameter.delta(dt, speed, h);
                     let w_grad: [f64; 4] = std::array::from_fn(|i| {
                         w[0] * grad[i][0] + w[1] * grad[i][1] + w[2] * grad[i][2]
                     });

@@ -82,6 +82,10 @@ pub struct Gmsh {
     pub keep_files: Option<PathBuf>,
     /// gmsh's algorithm for the volume.
     pub volume_algorithm: VolumeAlgorithm,
+    /// gmsh's `Mesh.RandomSeed` (default 1, gmsh's own): another seed gives
+    /// another mesh of the same sizes, for measuring how much a result depends
+    /// on the particular mesh.
+    pub random_seed: u32,
 }
 
 /// gmsh's 3D algorithms we use (`Mesh.Algorithm3D`).
@@ -126,6 +130,7 @@ impl Default for Gmsh {
             threads: 1,
             keep_files: None,
             volume_algorithm: VolumeAlgorithm::default(),
+            random_seed: 1,
         }
     }
 }
@@ -182,6 +187,7 @@ impl Gmsh {
         let images = periodic_images(domain, particle, sizes);
         write_file(&dir.join(SURFACE_FILE), &surface_msh(particle, &images))?;
         let script = geo_script(domain, sizes, images.len(), inside, self.volume_algorithm);
+        let script = format!("{script}Mesh.RandomSeed = {};\n", self.random_seed);
         let (msh, output_path) = self.run_script(dir, &script)?;
         let mesh =
             assemble(domain, particle, &msh).map_err(|reason| MeshError::OutputUnreadable {

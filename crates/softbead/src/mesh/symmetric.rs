@@ -58,6 +58,7 @@ impl Gmsh {
         check_particle_in_box(domain, &probe, sizes)?;
         let dir = WorkDir::new(self.keep_files.as_deref())?;
         let script = symmetric_geo_script(domain, radius, sizes);
+        let script = format!("{script}Mesh.RandomSeed = {};\n", self.random_seed);
         let (msh, output_path) = self.run_script(dir.path(), &script)?;
         drop(dir);
         let (mesh, surface) =

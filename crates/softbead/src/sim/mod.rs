@@ -37,7 +37,9 @@ pub use safety::{Cause, Recovery, SafeStep, SafetyPolicy, StepFailure};
 pub use step::{Simulation, SimulationError, StageTimes, StepReport};
 
 use crate::fem::stokes_solver::{SolverMemory, StokesSolverKind};
+use crate::fem::transport::SupgParameter;
 use crate::la::direct::FactorPrecision;
+use crate::mesh::gmsh::Gmsh;
 use crate::mesh::mesher::MeshSizes;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::Giesekus;
@@ -82,6 +84,11 @@ pub struct Parameters {
     pub dt: f64,
     /// Extra DEVSS-G viscosity `η_a` in the particle (units of `η_m`).
     pub devss_viscosity: f64,
+    /// The SUPG parameter of the liquid's conformation transport (transient in
+    /// checkpoints written before the choice existed; the particle's `B` is
+    /// always transported with the transient one).
+    #[serde(default)]
+    pub liquid_supg: SupgParameter,
     /// Target mesh sizes.
     pub mesh: MeshSizes,
     /// Whether a particle that starts on the mid-plane gets an initial mesh that
@@ -90,6 +97,11 @@ pub struct Parameters {
     /// before the choice existed; it only matters at the start).
     #[serde(default)]
     pub point_symmetric_mesh: bool,
+    /// The mesher's random seed (gmsh's `Mesh.RandomSeed`; 1 in checkpoints
+    /// written before the choice existed): another seed, another mesh of the
+    /// same sizes.
+    #[serde(default = "default_mesh_seed")]
+    pub mesh_seed: u32,
     /// Radius ratio below which the mesh is rebuilt.
     pub remesh_quality: f64,
     /// Radius ratio below which a new mesh is refused.
@@ -104,7 +116,19 @@ pub struct Parameters {
     pub rtol: f64,
 }
 
+fn default_mesh_seed() -> u32 {
+    1
+}
+
 impl Parameters {
+    /// The mesher these parameters ask for.
+    pub fn mesher(&self) -> Gmsh {
+        Gmsh {
+            random_seed: self.mesh_seed,
+            ..Gmsh::default()
+        }
+    }
+
     /// Wall separation `H = 2/confinement`.
     pub fn height(&self) -> f64 {
         2.0 / self.confinement
@@ -132,12 +156,14 @@ impl Default for Parameters {
             liquid: Liquid::Newtonian,
             dt: 0.04,
             devss_viscosity: 0.0,
+            liquid_supg: SupgParameter::Steady,
             mesh: MeshSizes {
                 at_particle: 0.2,
                 far: 0.8,
                 grading_distance: 2.0,
             },
             point_symmetric_mesh: true,
+            mesh_seed: 1,
             remesh_quality: 0.15,
             min_quality: 0.05,
             stokes_solver: StokesSolverKind::Auto,

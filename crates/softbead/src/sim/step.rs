@@ -15,7 +15,7 @@ use crate::fem::stokes_solver::{
     StokesSolveError, StokesSolveStats, StokesSolver, StokesSolverKind,
 };
 use crate::fem::subdomain::SubdomainSpace;
-use crate::fem::transport::Transport;
+use crate::fem::transport::{SupgParameter, Transport};
 use crate::la::direct::DirectError;
 use crate::la::CsrMatrix;
 use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
@@ -251,12 +251,13 @@ impl Simulation {
         let domain = BoxDomain::new(params.length_x, height, params.length_z);
         let centre = [0.0, params.initial_y * height, 0.0];
         let lin = if params.point_symmetric_mesh && params.initial_y == 0.0 {
-            Gmsh::default()
+            params
+                .mesher()
                 .point_symmetric_sphere(&domain, 1.0, &params.mesh)?
                 .0
         } else {
             let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
-            Gmsh::default().mesh(&domain, &surface, &params.mesh)?
+            params.mesher().mesh(&domain, &surface, &params.mesh)?
         };
         crate::mesh::quality::check_quality(&lin, params.min_quality)?;
         let mesh = QuadraticMesh::curved(lin, move |p: Point| {
@@ -715,7 +716,14 @@ impl Simulation {
         let new_b: Vec<Sym3> = match &mut data.particle_operators {
             Some(ops) => {
                 let log_b: Vec<Sym3> = b.par_iter().map(sym_log).collect();
-                let transported = ops.transport.step(particle, mesh, dt, &log_b, relative)?;
+                let transported = ops.transport.step(
+                    particle,
+                    mesh,
+                    dt,
+                    SupgParameter::Transient,
+                    &log_b,
+                    relative,
+                )?;
                 transported
                     .par_iter()
                     .zip(&new_g)
@@ -726,7 +734,9 @@ impl Simulation {
         };
         let new_psi: Vec<Sym3> = match (&mut data.liquid, &liquid_law) {
             (Some((space, ops)), Some(l)) => {
-                let transported = ops.transport.step(space, mesh, dt, psi, relative)?;
+                let transported =
+                    ops.transport
+                        .step(space, mesh, dt, p.liquid_supg, psi, relative)?;
                 transported
                     .par_iter()
                     .zip(&new_g_matrix)
@@ -892,7 +902,7 @@ impl Simulation {
             sizes.at_particle *= size_factor;
             let mesher = Gmsh {
                 volume_algorithm,
-                ..Gmsh::default()
+                ..self.params.mesher()
             };
             match crate::ale::remesh::remesh(
                 &self.state.mesh,
