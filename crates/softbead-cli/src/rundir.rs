@@ -1,5 +1,5 @@
 //! The run directory: where a run's files go, what they are called, and the
-//! writers of each (DESIGN.md §3 "Run directory").
+//! writers of each (docs/THEORY.md §7.6; the layout: README.md, "A run directory").
 //!
 //! ```text
 //! DIR/config.toml        the fully resolved config (rewritten by `resume --set`)

@@ -1,5 +1,5 @@
 //! `softbead run` on the tiny case writes every file of the run directory
-//! (DESIGN.md §3), with the documented columns, one row per step, and a
+//! (docs/THEORY.md §7.6), with the documented columns, one row per step, and a
 //! summary that agrees with the series.
 
 mod run_support;

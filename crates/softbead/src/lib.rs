@@ -2,6 +2,7 @@
 //!
 //! Arbitrary-Lagrangian–Eulerian finite elements for an initially spherical
 //! neo-Hookean particle in a Newtonian or Giesekus liquid sheared between two walls.
+//! The mathematics it implements, with references: docs/THEORY.md.
 //!
 //! Layers, from the ground up (an import may only run down this list):
 //! - [`la`], [`mesh`]: sparse linear algebra; tetrahedral meshes, periodicity, meshers;

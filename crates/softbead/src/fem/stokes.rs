@@ -5,7 +5,7 @@
 //! `v` vanishing on the Dirichlet boundary and all `q`
 //!
 //! ```text
-//!   ∫ 2μ ε(u):ε(v) − ∫ p ∇·v = ∫ f·v + ∫ s:∇v        (momentum)
+//!   ∫ 2μ ε(u):ε(v) − ∫ p ∇·v = ∫ f·v − ∫ s:∇v        (momentum)
 //!                  − ∫ q ∇·u = 0                    (continuity)
 //! ```
 //!

@@ -8,7 +8,7 @@
 //!   λ C^∇ + (C − I) + α (C − I)² = 0,     C^∇ = Ċ − L C − C Lᵀ,   L = (∇u)ᵀ,
 //! ```
 //!
-//! (`Ċ` the material derivative). In the config's units (DESIGN.md §1) `λ = Wi`,
+//! (`Ċ` the material derivative). In the config's units (docs/THEORY.md §2.1) `λ = Wi`,
 //! `μ_m` = solvent fraction and `G_m = (1 − solvent fraction)/Wi`, so the
 //! zero-shear viscosity `μ_m + G_m λ` is 1.
 //!
@@ -165,7 +165,7 @@ pub fn log_conformation_step(law: &Giesekus, psi: &Sym3, grad_u: &Mat3, dt: f64)
 }
 
 /// Steady simple shear of the polymer part in closed form (Bird, Armstrong &
-/// Hassager; DESIGN.md §4): `(η/η_p, Ψ1/(η_p λ), Ψ2/(η_p λ))` at `Wi = λγ̇`.
+/// Hassager; docs/THEORY.md §2.5): `(η/η_p, Ψ1/(η_p λ), Ψ2/(η_p λ))` at `Wi = λγ̇`.
 pub fn steady_shear_closed_form(mobility: f64, weissenberg: f64) -> [f64; 3] {
     let (a, wi) = (mobility, weissenberg);
     if a == 0.0 {

@@ -8,7 +8,7 @@
 //! `τ = G_m (C − I)` at the matrix dofs is compared with
 //!
 //! - **steady shear**: the closed form of Bird, Armstrong & Hassager
-//!   (DESIGN.md §4, [`steady_shear_closed_form`]) for `η/η_p`, `Ψ1/(η_p λ)`,
+//!   (docs/THEORY.md §2.5, [`steady_shear_closed_form`]) for `η/η_p`, `Ψ1/(η_p λ)`,
 //!   `Ψ2/(η_p λ)`, after `15 λ` (perturbations decay at least as `e^{−t/λ}`);
 //!   the time step is `λ/8` within [0.05, 0.5] — a one-step method keeps the
 //!   steady state exact at any `Δt`, so only the cost depends on it;
