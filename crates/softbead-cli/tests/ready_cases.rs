@@ -51,7 +51,7 @@ struct Reduced {
     y_c_over_h: f64,
 }
 
-/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (sessions 4 and 5).
+/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (commits f94bdfa and e9e8d86).
 const REDUCED: [Reduced; 5] = [
     Reduced {
         case: "roscoe-small-ca",

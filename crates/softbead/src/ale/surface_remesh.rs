@@ -238,7 +238,7 @@ impl ReferenceSurface {
 /// cells of four surface vertices there do not start nearly folded (at Ca 0.5,
 /// confinement 0.7 without the curvature limit every fresh mesh at strain 5.6
 /// started at `det J` ratio 0.06–0.14 and folded within a step; with it the run
-/// went on, docs/VALIDATION.md). A query point takes the size of the nearest vertex
+/// went on, docs/DEVELOPMENT.md §2.3). A query point takes the size of the nearest vertex
 /// (of the surface as it was when the field was made).
 struct SizeField {
     h: f64,

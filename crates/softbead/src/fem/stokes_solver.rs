@@ -95,7 +95,7 @@ pub struct StokesSolveStats {
 /// schedule's (the rent-or-buy bound); a single-precision factorisation costs
 /// 10–20 FGMRES iterations with its factors (each a pair of triangular solves
 /// and a product with the matrix) at 22k–123k dofs, and of the budgets 10 and
-/// 20, 10 was the faster over the reference case's start-up (docs/BENCHMARKS.md).
+/// 20, 10 was the faster over the reference case's start-up (docs/DEVELOPMENT.md §2.4).
 pub const DEFAULT_REFACTOR_AFTER_EXTRA_ITERATIONS: usize = 10;
 
 /// What a direct solver carries from one solve to the next besides its factors:
