@@ -1,26 +1,35 @@
-//! Base64 (RFC 4648, standard alphabet, `=` padding) for VTK's inline binary data.
+//! Base64 (RFC 4648, standard alphabet, `=` padding) for VTK's inline binary data,
+//! on the `base64` crate's standard engine.
 //!
 //! [`Base64Writer`] encodes a byte stream into a `Write` through a fixed buffer, so a
 //! whole data array (its byte-count header and its values) is one contiguous base64
 //! text, as VTK's XML readers expect for uncompressed inline data. [`decode`] is the
-//! inverse; it decodes quad by quad, so it also accepts padding in the middle of the
-//! text (writers that encode the header separately produce that).
+//! inverse; it skips ASCII whitespace and decodes up to each padded quad separately,
+//! so it also accepts padding in the middle of the text (writers that encode the
+//! header separately produce that).
 
+use base64::alphabet;
+use base64::engine::general_purpose::{GeneralPurpose, GeneralPurposeConfig, STANDARD};
+use base64::engine::Engine as _;
+use base64::{DecodeError, DecodeSliceError};
+use std::borrow::Cow;
 use std::io::{self, Write};
 
-const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+/// Input bytes buffered before they are encoded: a multiple of 3, so every full
+/// buffer encodes to whole quads without padding (4096 characters).
+const IN_CAPACITY: usize = 3 * 1024;
 
-/// Characters buffered before they are handed to the underlying writer.
-const OUT_CAPACITY: usize = 4096;
+/// Characters one full input buffer encodes to.
+const OUT_CAPACITY: usize = IN_CAPACITY / 3 * 4;
 
 /// Streams bytes into base64 text written to `W`. Call [`Base64Writer::finish`] to
-/// write the final (padded) quad; dropping the writer without it loses that quad.
+/// write the final (padded) quad; dropping the writer without it loses the bytes
+/// still buffered.
 pub struct Base64Writer<'w, W: Write + ?Sized> {
     inner: &'w mut W,
-    pending: [u8; 3],
-    num_pending: usize,
+    input: [u8; IN_CAPACITY],
+    num_input: usize,
     out: [u8; OUT_CAPACITY],
-    num_out: usize,
     num_bytes: u64,
 }
 
@@ -29,22 +38,23 @@ impl<'w, W: Write + ?Sized> Base64Writer<'w, W> {
     pub fn new(inner: &'w mut W) -> Self {
         Base64Writer {
             inner,
-            pending: [0; 3],
-            num_pending: 0,
+            input: [0; IN_CAPACITY],
+            num_input: 0,
             out: [0; OUT_CAPACITY],
-            num_out: 0,
             num_bytes: 0,
         }
     }
 
     /// Encodes `bytes`.
-    pub fn write_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
+    pub fn write_bytes(&mut self, mut bytes: &[u8]) -> io::Result<()> {
         self.num_bytes += bytes.len() as u64;
-        for &b in bytes {
-            self.pending[self.num_pending] = b;
-            self.num_pending += 1;
-            if self.num_pending == 3 {
-                self.emit_quad(3)?;
+        while !bytes.is_empty() {
+            let n = bytes.len().min(IN_CAPACITY - self.num_input);
+            self.input[self.num_input..self.num_input + n].copy_from_slice(&bytes[..n]);
+            self.num_input += n;
+            bytes = &bytes[n..];
+            if self.num_input == IN_CAPACITY {
+                self.emit()?;
             }
         }
         Ok(())
@@ -55,41 +65,19 @@ impl<'w, W: Write + ?Sized> Base64Writer<'w, W> {
         self.num_bytes
     }
 
-    /// Writes the last, padded quad (if any) and flushes the buffer to the writer.
+    /// Encodes what is buffered, with the final padding, and writes it.
     pub fn finish(mut self) -> io::Result<()> {
-        if self.num_pending > 0 {
-            let n = self.num_pending;
-            self.pending[n..].fill(0);
-            self.emit_quad(n)?;
-        }
-        self.inner.write_all(&self.out[..self.num_out])
+        self.emit()
     }
 
-    /// Encodes the `n` (1..=3) pending bytes as one quad.
-    fn emit_quad(&mut self, n: usize) -> io::Result<()> {
-        if self.num_out + 4 > OUT_CAPACITY {
-            self.inner.write_all(&self.out[..self.num_out])?;
-            self.num_out = 0;
-        }
-        let [a, b, c] = self.pending;
-        let quad = [
-            ALPHABET[(a >> 2) as usize],
-            ALPHABET[(((a & 0x03) << 4) | (b >> 4)) as usize],
-            if n > 1 {
-                ALPHABET[(((b & 0x0f) << 2) | (c >> 6)) as usize]
-            } else {
-                b'='
-            },
-            if n > 2 {
-                ALPHABET[(c & 0x3f) as usize]
-            } else {
-                b'='
-            },
-        ];
-        self.out[self.num_out..self.num_out + 4].copy_from_slice(&quad);
-        self.num_out += 4;
-        self.num_pending = 0;
-        Ok(())
+    /// Encodes the buffered input (padded only if it is not a multiple of 3, which
+    /// happens only at [`Self::finish`]) and writes it to the inner writer.
+    fn emit(&mut self) -> io::Result<()> {
+        let n = STANDARD
+            .encode_slice(&self.input[..self.num_input], &mut self.out)
+            .expect("the output buffer holds a full input buffer's encoding");
+        self.num_input = 0;
+        self.inner.write_all(&self.out[..n])
     }
 }
 
@@ -107,59 +95,61 @@ pub enum Base64Error {
     BadPadding(usize),
 }
 
+/// The standard engine, lenient about non-zero trailing bits in the last quad (as
+/// RFC 4648 allows decoders to be), for reading.
+const DECODER: GeneralPurpose = GeneralPurpose::new(
+    &alphabet::STANDARD,
+    GeneralPurposeConfig::new().with_decode_allow_trailing_bits(true),
+);
+
 /// Decodes base64 text, skipping ASCII whitespace.
 pub fn decode(text: &str) -> Result<Vec<u8>, Base64Error> {
-    let mut out = Vec::with_capacity(text.len() / 4 * 3);
-    let mut quad = [0u8; 4];
-    let mut at = [0usize; 4];
-    let mut num = 0;
-    for (pos, ch) in text.bytes().enumerate() {
-        if ch.is_ascii_whitespace() {
-            continue;
-        }
-        quad[num] = ch;
-        at[num] = pos;
-        num += 1;
-        if num < 4 {
-            continue;
-        }
-        num = 0;
-        let mut values = [0u8; 4];
-        let mut significant = 4;
-        for (k, &q) in quad.iter().enumerate() {
-            if q == b'=' {
-                if k < 2 {
-                    return Err(Base64Error::BadPadding(pos));
-                }
-                significant = significant.min(k);
-            } else if significant < 4 {
-                return Err(Base64Error::BadPadding(pos));
-            } else {
-                values[k] = sextet(q).ok_or(Base64Error::InvalidCharacter(q as char, at[k]))?;
-            }
-        }
-        let bytes = [
-            (values[0] << 2) | (values[1] >> 4),
-            (values[1] << 4) | (values[2] >> 2),
-            (values[2] << 6) | values[3],
-        ];
-        out.extend_from_slice(&bytes[..significant - 1]);
-    }
-    if num != 0 {
+    let chars: Cow<'_, [u8]> = if text.bytes().any(|c| c.is_ascii_whitespace()) {
+        text.bytes().filter(|c| !c.is_ascii_whitespace()).collect()
+    } else {
+        text.as_bytes().into()
+    };
+    // Where the `k`-th significant character stands in `text` (for messages only).
+    let at = |k: usize| {
+        text.bytes()
+            .enumerate()
+            .filter(|(_, c)| !c.is_ascii_whitespace())
+            .nth(k)
+            .map_or(text.len(), |(pos, _)| pos)
+    };
+    if chars.len() % 4 != 0 {
         return Err(Base64Error::Truncated);
     }
-    Ok(out)
-}
-
-fn sextet(c: u8) -> Option<u8> {
-    match c {
-        b'A'..=b'Z' => Some(c - b'A'),
-        b'a'..=b'z' => Some(c - b'a' + 26),
-        b'0'..=b'9' => Some(c - b'0' + 52),
-        b'+' => Some(62),
-        b'/' => Some(63),
-        _ => None,
+    let mut out = vec![0u8; chars.len() / 4 * 3];
+    let mut num_out = 0;
+    // Runs of quads, each ending at a padded quad or at the end of the text, are
+    // decoded one by one; padding may only end a quad.
+    let mut start = 0;
+    for end in (4..=chars.len()).step_by(4) {
+        let quad = &chars[end - 4..end];
+        let padding = quad.iter().position(|&c| c == b'=');
+        if let Some(k) = padding {
+            if k < 2 || quad[k..].iter().any(|&c| c != b'=') {
+                return Err(Base64Error::BadPadding(at(end - 1)));
+            }
+        }
+        if padding.is_none() && end < chars.len() {
+            continue;
+        }
+        num_out += DECODER
+            .decode_slice(&chars[start..end], &mut out[num_out..])
+            .map_err(|e| match e {
+                DecodeSliceError::DecodeError(DecodeError::InvalidByte(i, c)) => {
+                    Base64Error::InvalidCharacter(c as char, at(start + i))
+                }
+                // Whole quads whose padding was checked above, trailing bits allowed:
+                // nothing else can go wrong, short of the engine disagreeing with that.
+                _ => Base64Error::BadPadding(at(end - 1)),
+            })?;
+        start = end;
     }
+    out.truncate(num_out);
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -205,6 +195,24 @@ mod tests {
     }
 
     #[test]
+    fn writes_of_any_size_give_one_stream() {
+        let bytes: Vec<u8> = (0..2 * IN_CAPACITY + 5)
+            .map(|i| (i * 11 % 256) as u8)
+            .collect();
+        let whole = encode(&bytes);
+        for chunk in [1, 2, 7, 8, IN_CAPACITY - 1, IN_CAPACITY + 1] {
+            let mut out = Vec::new();
+            let mut w = Base64Writer::new(&mut out);
+            for piece in bytes.chunks(chunk) {
+                w.write_bytes(piece).unwrap();
+            }
+            assert_eq!(w.num_bytes(), bytes.len() as u64);
+            w.finish().unwrap();
+            assert_eq!(String::from_utf8(out).unwrap(), whole, "chunks of {chunk}");
+        }
+    }
+
+    #[test]
     fn decodes_separately_padded_header_and_whitespace() {
         // "f" then "oo" encoded separately, with a line break between.
         assert_eq!(decode("Zg==\n b28=").unwrap(), b"foo");
@@ -217,7 +225,13 @@ mod tests {
             decode("Zm!v"),
             Err(Base64Error::InvalidCharacter('!', 2))
         ));
+        assert!(matches!(
+            decode("Zg==\n Zm!v"),
+            Err(Base64Error::InvalidCharacter('!', 8))
+        ));
         assert!(matches!(decode("Z=9v"), Err(Base64Error::BadPadding(_))));
         assert!(matches!(decode("Zg=v"), Err(Base64Error::BadPadding(_))));
+        // Non-zero trailing bits are accepted, as before.
+        assert_eq!(decode("Zh==").unwrap(), b"f");
     }
 }
