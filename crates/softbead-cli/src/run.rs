@@ -153,6 +153,7 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
         factor_precision: config.solver.factor_precision,
         rtol: config.solver.rtol,
         liquid_supg: config.solver.supg,
+        liquid_implicit_viscosity: config.solver.liquid_implicit_viscosity,
         ..Parameters::default()
     })
 }

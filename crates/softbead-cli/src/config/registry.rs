@@ -249,7 +249,7 @@ pub const STOKES_METHODS: &[&str] = &["auto", "direct", "iterative"];
 pub const FACTOR_PRECISIONS: &[&str] = &["single", "double"];
 
 /// The allowed values of `solver.supg`.
-pub const SUPG_PARAMETERS: &[&str] = &["steady", "transient"];
+pub const SUPG_PARAMETERS: &[&str] = &["transient", "steady"];
 
 const fn float(lower: Bound, upper: Bound) -> Kind {
     Kind::Float { lower, upper }
@@ -539,9 +539,19 @@ pub const KEYS: &[KeySpec] = &[
         name: "supg",
         path: "solver.supg",
         kind: Kind::Choice(SUPG_PARAMETERS),
-        default: DefaultValue::Str("steady"),
+        default: DefaultValue::Str("transient"),
         unit: "-",
-        meaning: "SUPG parameter of the viscoelastic liquid's conformation transport: steady h/(2|w|), or transient ((2/dt)^2 + (2|w|/h)^2)^(-1/2), which at the usual dt leaves the transport nearly unstabilised",
+        meaning: "SUPG parameter of the viscoelastic liquid's conformation transport: transient ((2/dt)^2 + (2|w|/h)^2)^(-1/2), about dt/2 at the usual dt (nearly plain Galerkin), or steady h/(2|w|) (docs/VALIDATION.md, mid-plane drift)",
+        relations: &[],
+    },
+    KeySpec {
+        section: "solver",
+        name: "liquid_implicit_viscosity",
+        path: "solver.liquid_implicit_viscosity",
+        kind: float(Closed(0.0), Closed(10.0)),
+        default: DefaultValue::Float(0.5),
+        unit: "eta_m",
+        meaning: "least viscosity the viscoelastic liquid's momentum balance takes implicitly: below it (solvent fraction smaller, UCM) a DEVSS-G viscosity makes up the difference, removed again at the lagged velocity gradient, so the explicit polymer stress stays stable",
         relations: &[],
     },
     KeySpec {

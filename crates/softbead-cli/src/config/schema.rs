@@ -236,8 +236,10 @@ pub struct SolverConfig {
     pub factor_precision: FactorPrecision,
     /// Relative residual the iterative solvers reach (dimensionless); default 1e-7; in (0, 0.01].
     pub rtol: f64,
-    /// SUPG parameter of the liquid's conformation transport: "steady" or "transient"; default "steady".
+    /// SUPG parameter of the liquid's conformation transport: "transient" or "steady"; default "transient".
     pub supg: SupgParameter,
+    /// Least viscosity the liquid's momentum balance takes implicitly (DEVSS-G below it) (in eta_m); default 0.5; in [0, 10].
+    pub liquid_implicit_viscosity: f64,
 }
 
 impl Default for SolverConfig {
@@ -246,7 +248,8 @@ impl Default for SolverConfig {
             stokes: StokesMethod::Auto,
             factor_precision: FactorPrecision::Single,
             rtol: 1e-7,
-            supg: SupgParameter::Steady,
+            supg: SupgParameter::Transient,
+            liquid_implicit_viscosity: 0.5,
         }
     }
 }

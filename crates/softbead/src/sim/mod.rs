@@ -89,6 +89,13 @@ pub struct Parameters {
     /// always transported with the transient one).
     #[serde(default)]
     pub liquid_supg: SupgParameter,
+    /// The least viscosity `c` the liquid's momentum balance takes implicitly:
+    /// below it (a solvent fraction under `c`, UCM) a DEVSS-G viscosity
+    /// `η_a = c − μ_m` is added and removed again at the lagged projected
+    /// gradient, which keeps the explicit coupling of the polymer stress
+    /// stable (0 in checkpoints written before the choice existed).
+    #[serde(default)]
+    pub liquid_implicit_viscosity: f64,
     /// Target mesh sizes.
     pub mesh: MeshSizes,
     /// Whether a particle that starts on the mid-plane gets an initial mesh that
@@ -139,6 +146,14 @@ impl Parameters {
         0.5 * self.height()
     }
 
+    /// The liquid's DEVSS-G viscosity `η_a = max(0, c − μ_m)` (field doc of
+    /// `liquid_implicit_viscosity`); 0 for a Newtonian liquid.
+    pub fn liquid_devss_viscosity(&self) -> f64 {
+        self.liquid.viscoelastic().map_or(0.0, |l| {
+            (self.liquid_implicit_viscosity - l.solvent_viscosity).max(0.0)
+        })
+    }
+
     /// Particle modulus `G_p = 1/Ca`.
     pub fn modulus(&self) -> f64 {
         1.0 / self.capillary
@@ -156,7 +171,8 @@ impl Default for Parameters {
             liquid: Liquid::Newtonian,
             dt: 0.04,
             devss_viscosity: 0.0,
-            liquid_supg: SupgParameter::Steady,
+            liquid_supg: SupgParameter::Transient,
+            liquid_implicit_viscosity: 0.5,
             mesh: MeshSizes {
                 at_particle: 0.2,
                 far: 0.8,

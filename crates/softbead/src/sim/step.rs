@@ -543,8 +543,9 @@ impl Simulation {
         };
         let eta_e = p.modulus() * dt + p.devss_viscosity;
         let liquid_law = p.liquid.viscoelastic().copied();
-        // The liquid's implicit elastic response, a viscosity G_m Δt.
-        let eta_em = liquid_law.map_or(0.0, |l| l.modulus() * dt);
+        // The liquid's implicit elastic response, a viscosity G_m Δt, and its
+        // DEVSS-G viscosity; both removed again at the lagged projected gradient.
+        let eta_em = liquid_law.map_or(0.0, |l| l.modulus() * dt) + p.liquid_devss_viscosity();
         let mesh = &self.state.mesh;
         let data = &mut self.data;
 
@@ -1110,10 +1111,9 @@ impl MeshData {
 /// viscosity), the liquid's 1, or `μ_s + G_m Δt` for a viscoelastic one.
 fn fill_viscosity(params: &Parameters, mesh: &QuadraticMesh, dt: f64, viscosity: &mut [f64]) {
     let particle = params.modulus() * dt + params.devss_viscosity;
-    let liquid = params
-        .liquid
-        .viscoelastic()
-        .map_or(1.0, |l| l.solvent_viscosity + l.modulus() * dt);
+    let liquid = params.liquid.viscoelastic().map_or(1.0, |l| {
+        l.solvent_viscosity + l.modulus() * dt + params.liquid_devss_viscosity()
+    });
     for (mu, s) in viscosity.iter_mut().zip(&mesh.linear.cell_subdomain) {
         *mu = if *s == Subdomain::Particle {
             particle
