@@ -52,27 +52,29 @@ fn height_at(rows: &[(f64, f64)], strain: f64) -> f64 {
         .1
 }
 
-#[test]
-fn the_reproducer_and_its_ucm_variant_stay_on_the_mid_plane() {
-    let dir = scratch("mid-plane-drift");
-    for (name, extra) in [
-        ("oldroyd-b", &[][..]),
-        (
-            "ucm",
-            &["matrix.model=ucm", "matrix.solvent_fraction=0"][..],
-        ),
-    ] {
-        let rows = trajectory(&dir, name, extra);
-        let last = rows.last().unwrap().0;
-        assert!((last - 12.0).abs() < 1e-9, "{name}: ended at strain {last}");
-        let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
-        assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
-        for (strain, y) in &rows {
-            assert!(
-                y.abs() <= 1e-5 * strain.max(1.0),
-                "{name}: y_c/H {y:e} at {strain}"
-            );
-        }
+/// The bounds on one run of the reproducer (`extra` settings on top).
+fn check_stays(name: &str, extra: &[&str]) {
+    let dir = scratch(&format!("mid-plane-drift-{name}"));
+    let rows = trajectory(&dir, name, extra);
+    let last = rows.last().unwrap().0;
+    assert!((last - 12.0).abs() < 1e-9, "{name}: ended at strain {last}");
+    let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
+    assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
+    for (strain, y) in &rows {
+        assert!(
+            y.abs() <= 1e-5 * strain.max(1.0),
+            "{name}: y_c/H {y:e} at {strain}"
+        );
     }
     std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_reproducer_stays_on_the_mid_plane() {
+    check_stays("oldroyd-b", &[]);
+}
+
+#[test]
+fn its_ucm_variant_runs_to_strain_12_on_the_mid_plane() {
+    check_stays("ucm", &["matrix.model=ucm", "matrix.solvent_fraction=0"]);
 }

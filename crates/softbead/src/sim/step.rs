@@ -250,16 +250,29 @@ impl Simulation {
         let height = params.height();
         let domain = BoxDomain::new(params.length_x, height, params.length_z);
         let centre = [0.0, params.initial_y * height, 0.0];
-        let lin = if params.point_symmetric_mesh && params.initial_y == 0.0 {
+        // A mid-plane particle starts on the point-symmetric mesh unless gmsh
+        // cannot make one at the quality floor (its cut plane constrains the
+        // cells: at confinement 0.7 with coarse sizes a sliver can remain);
+        // then, as off the mid-plane, on the unsymmetric one.
+        let symmetric = if params.point_symmetric_mesh && params.initial_y == 0.0 {
             params
                 .mesher()
-                .point_symmetric_sphere(&domain, 1.0, &params.mesh)?
-                .0
+                .point_symmetric_sphere(&domain, 1.0, &params.mesh)
+                .ok()
+                .map(|(lin, _)| lin)
+                .filter(|lin| crate::mesh::quality::check_quality(lin, params.min_quality).is_ok())
         } else {
-            let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
-            params.mesher().mesh(&domain, &surface, &params.mesh)?
+            None
         };
-        crate::mesh::quality::check_quality(&lin, params.min_quality)?;
+        let lin = match symmetric {
+            Some(lin) => lin,
+            None => {
+                let surface = SurfaceMesh::sphere(centre, 1.0, params.mesh.at_particle)?;
+                let lin = params.mesher().mesh(&domain, &surface, &params.mesh)?;
+                crate::mesh::quality::check_quality(&lin, params.min_quality)?;
+                lin
+            }
+        };
         let mesh = QuadraticMesh::curved(lin, move |p: Point| {
             let d = [p[0] - centre[0], p[1] - centre[1], p[2] - centre[2]];
             let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
