@@ -6,7 +6,8 @@
 //! the particle drift by the lift of its discretisation error (about 1e-3 H per
 //! strain unit in the Oldroyd-B liquid, docs/VALIDATION.md, "Mid-plane drift").
 
-use softbead::mesh::mesher::MeshSizes;
+mod common;
+
 use softbead::physics::giesekus::Giesekus;
 use softbead::sim::{Liquid, Parameters, Simulation};
 
@@ -17,11 +18,7 @@ fn drift(liquid: Liquid, point_symmetric_mesh: bool, steps: usize) -> (f64, f64)
         liquid,
         capillary: 0.02,
         point_symmetric_mesh,
-        mesh: MeshSizes {
-            at_particle: 0.35,
-            far: 1.0,
-            grading_distance: 2.0,
-        },
+        mesh: common::migration_case_mesh(),
         ..Parameters::default()
     };
     let height = params.height();

@@ -6,7 +6,8 @@
 //! v/D = −0.0389 at Ca 0.005 and −0.0388 at Ca 0.01, from y_c = 0.1 H,
 //! confinement 0.5, over strains 3–6).
 
-use softbead::mesh::mesher::MeshSizes;
+mod common;
+
 use softbead::sim::{Parameters, Simulation};
 
 /// The least-squares slope of `y_c/H` against strain over strains 3–6 and the
@@ -15,11 +16,7 @@ fn speed_and_deformation(capillary: f64) -> (f64, f64) {
     let params = Parameters {
         capillary,
         initial_y: 0.1,
-        mesh: MeshSizes {
-            at_particle: 0.35,
-            far: 1.0,
-            grading_distance: 2.0,
-        },
+        mesh: common::migration_case_mesh(),
         ..Parameters::default()
     };
     let height = params.height();

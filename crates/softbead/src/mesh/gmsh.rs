@@ -731,6 +731,30 @@ fn assemble(domain: &BoxDomain, particle: &SurfaceMesh, msh: &Msh) -> Result<Tet
         }
     }
     let (lo, hi) = (domain.min(), domain.max());
+    let (cells, subdomains) = read_cells(msh, &node_index, &mut new_index, |i| {
+        let mut p = msh.nodes[i].1;
+        for a in 0..3 {
+            if (p[a] - lo[a]).abs() < tol {
+                p[a] = lo[a];
+            } else if (p[a] - hi[a]).abs() < tol {
+                p[a] = hi[a];
+            }
+        }
+        vertices.push(p);
+        Ok((vertices.len() - 1) as u32)
+    })?;
+    Ok(TetMesh::new(*domain, vertices, cells, subdomains))
+}
+
+/// The tetrahedra of `msh` as cells and subdomains. `index[i]` is the vertex of
+/// node `i` of `msh.nodes` (`node_index` maps tags to `i`), or `u32::MAX` until
+/// `new_vertex(i)` makes one at its first use.
+pub(super) fn read_cells(
+    msh: &Msh,
+    node_index: &HashMap<u64, usize>,
+    index: &mut [u32],
+    mut new_vertex: impl FnMut(usize) -> Result<u32, String>,
+) -> Result<(Vec<[u32; 4]>, Vec<Subdomain>), String> {
     let mut cells = Vec::with_capacity(msh.tets.len());
     let mut subdomains = Vec::with_capacity(msh.tets.len());
     for (tags, physical) in &msh.tets {
@@ -744,19 +768,10 @@ fn assemble(domain: &BoxDomain, particle: &SurfaceMesh, msh: &Msh) -> Result<Tet
             let &i = node_index
                 .get(tag)
                 .ok_or_else(|| format!("tetrahedron refers to missing node {tag}"))?;
-            if new_index[i] == u32::MAX {
-                let mut p = msh.nodes[i].1;
-                for a in 0..3 {
-                    if (p[a] - lo[a]).abs() < tol {
-                        p[a] = lo[a];
-                    } else if (p[a] - hi[a]).abs() < tol {
-                        p[a] = hi[a];
-                    }
-                }
-                vertices.push(p);
-                new_index[i] = (vertices.len() - 1) as u32;
+            if index[i] == u32::MAX {
+                index[i] = new_vertex(i)?;
             }
-            *c = new_index[i];
+            *c = index[i];
         }
         cells.push(cell);
         subdomains.push(subdomain);
@@ -764,7 +779,7 @@ fn assemble(domain: &BoxDomain, particle: &SurfaceMesh, msh: &Msh) -> Result<Tet
     if cells.is_empty() {
         return Err("no tetrahedra".into());
     }
-    Ok(TetMesh::new(*domain, vertices, cells, subdomains))
+    Ok((cells, subdomains))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), MeshError> {

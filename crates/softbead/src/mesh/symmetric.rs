@@ -34,7 +34,9 @@
 //! their triangles then match the volume's cells and the geodesic sphere of the
 //! unsymmetric mesher.
 
-use super::gmsh::{Gmsh, Msh, WorkDir, INNER_LAYER_SIZE, MATRIX_VOLUME, PARTICLE_VOLUME};
+use super::gmsh::{
+    read_cells, Gmsh, Msh, WorkDir, INNER_LAYER_SIZE, MATRIX_VOLUME, PARTICLE_VOLUME,
+};
 use super::mesher::{check_particle_in_box, verify_mesh, MeshError, MeshSizes};
 use super::surface::SurfaceMesh;
 use super::{BoxDomain, Point, Subdomain, TetMesh};
@@ -326,45 +328,24 @@ fn assemble_symmetric(domain: &BoxDomain, msh: &Msh) -> Result<(TetMesh, Surface
         .collect();
     let mut local = vec![u32::MAX; msh.nodes.len()];
     let mut points: Vec<Point> = Vec::new();
-    let mut cells = Vec::with_capacity(2 * msh.tets.len());
-    let mut subdomains = Vec::with_capacity(2 * msh.tets.len());
-    for (tags, physical) in &msh.tets {
-        let subdomain = match *physical {
-            MATRIX_VOLUME => Subdomain::Matrix,
-            PARTICLE_VOLUME => Subdomain::Particle,
-            other => return Err(format!("tetrahedron {tags:?} has physical tag {other}")),
-        };
-        let mut cell = [0u32; 4];
-        for (c, tag) in cell.iter_mut().zip(tags) {
-            let &i = node_index
-                .get(tag)
-                .ok_or_else(|| format!("tetrahedron refers to missing node {tag}"))?;
-            if local[i] == u32::MAX {
-                let mut p = msh.nodes[i].1;
-                if p[0].abs() < tol {
-                    p[0] = 0.0;
-                }
-                for a in 0..3 {
-                    for side in [-half[a], half[a]] {
-                        if (p[a] - side).abs() < tol {
-                            p[a] = side;
-                        }
-                    }
-                }
-                if p[0] < 0.0 {
-                    return Err(format!("node {tag} at {p:?} lies outside the half x >= 0"));
-                }
-                points.push(p);
-                local[i] = (points.len() - 1) as u32;
-            }
-            *c = local[i];
+    let (mut cells, mut subdomains) = read_cells(msh, &node_index, &mut local, |i| {
+        let mut p = msh.nodes[i].1;
+        if p[0].abs() < tol {
+            p[0] = 0.0;
         }
-        cells.push(cell);
-        subdomains.push(subdomain);
-    }
-    if cells.is_empty() {
-        return Err("no tetrahedra".into());
-    }
+        for a in 0..3 {
+            for side in [-half[a], half[a]] {
+                if (p[a] - side).abs() < tol {
+                    p[a] = side;
+                }
+            }
+        }
+        if p[0] < 0.0 {
+            return Err(format!("a node at {p:?} lies outside the half x >= 0"));
+        }
+        points.push(p);
+        Ok((points.len() - 1) as u32)
+    })?;
     // On x = 0 and x = Lx/2: the node at (−y, −z) of each node at (y, z), y > 0
     // (or y = 0 < z), takes exactly those coordinates. On x = 0 that node is the
     // image `P` of the other (`mirror`).
