@@ -3,16 +3,18 @@
 //! particle of `cases/migration-giesekus.toml` in an Oldroyd-B liquid (Wi 2, Ca
 //! 0.02) started on the mid-plane moved at −1.3e-3 H per strain unit on the
 //! unsymmetric mesh; on the point-symmetric initial mesh it must stay within
-//! 1e-5 H per strain unit between strain 6 and 12 (recorded: 2.8e-10). The UCM
+//! 1e-5 H per strain unit between strain 6 and 12 (recorded: 3.0e-10). The UCM
 //! variant, which broke down at strain 2.4 before the liquid's DEVSS-G viscosity,
-//! must run to strain 12 as well. About 2 minutes on one core.
+//! must run to strain 12 as well, on the mid-plane up to its first remesh (at
+//! strain 7; a remesh does not keep the symmetry). About 2 minutes on 2 cores.
 
 mod run_support;
 
 use run_support::*;
 
-/// Runs the reproducer with `extra` settings and returns `(strain, y_c/H)` per step.
-fn trajectory(dir: &std::path::Path, name: &str, extra: &[&str]) -> Vec<(f64, f64)> {
+/// Runs the reproducer with `extra` settings and returns `(strain, y_c/H,
+/// remeshes)` per step.
+fn trajectory(dir: &std::path::Path, name: &str, extra: &[&str]) -> Vec<(f64, f64, u64)> {
     let case = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/migration-giesekus.toml"
@@ -38,29 +40,44 @@ fn trajectory(dir: &std::path::Path, name: &str, extra: &[&str]) -> Vec<(f64, f6
     expect_code(&result, 0);
     let (header, rows) = series_rows(&out);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let (s, y) = (col("strain"), col("y_c_over_H"));
+    let (s, y, m) = (col("strain"), col("y_c_over_H"), col("remeshes"));
     rows.iter()
-        .map(|r| (r[s].parse().unwrap(), r[y].parse().unwrap()))
+        .map(|r| {
+            (
+                r[s].parse().unwrap(),
+                r[y].parse().unwrap(),
+                r[m].parse().unwrap(),
+            )
+        })
         .collect()
 }
 
 /// `y_c/H` at the row nearest to `strain`.
-fn height_at(rows: &[(f64, f64)], strain: f64) -> f64 {
+fn height_at(rows: &[(f64, f64, u64)], strain: f64) -> f64 {
     rows.iter()
         .min_by(|a, b| (a.0 - strain).abs().total_cmp(&(b.0 - strain).abs()))
         .unwrap()
         .1
 }
 
-/// The bounds on one run of the reproducer (`extra` settings on top).
-fn check_stays(name: &str, extra: &[&str]) {
+/// The bounds on one run of the reproducer (`extra` settings on top): to strain
+/// 12; within 1e-5 H per strain unit of the mid-plane up to the first remesh,
+/// which does not keep the mesh's symmetry; no remesh at all if `whole`.
+fn check_stays(name: &str, extra: &[&str], whole: bool) {
     let dir = scratch(&format!("mid-plane-drift-{name}"));
     let rows = trajectory(&dir, name, extra);
-    let last = rows.last().unwrap().0;
-    assert!((last - 12.0).abs() < 1e-9, "{name}: ended at strain {last}");
-    let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
-    assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
-    for (strain, y) in &rows {
+    let last = rows.last().unwrap();
+    assert!(
+        (last.0 - 12.0).abs() < 1e-9,
+        "{name}: ended at strain {}",
+        last.0
+    );
+    assert!(!whole || last.2 == 0, "{name}: {} remeshes", last.2);
+    if whole {
+        let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
+        assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
+    }
+    for (strain, y, _) in rows.iter().take_while(|r| r.2 == 0) {
         assert!(
             y.abs() <= 1e-5 * strain.max(1.0),
             "{name}: y_c/H {y:e} at {strain}"
@@ -71,10 +88,14 @@ fn check_stays(name: &str, extra: &[&str]) {
 
 #[test]
 fn the_reproducer_stays_on_the_mid_plane() {
-    check_stays("oldroyd-b", &[]);
+    check_stays("oldroyd-b", &[], true);
 }
 
 #[test]
 fn its_ucm_variant_runs_to_strain_12_on_the_mid_plane() {
-    check_stays("ucm", &["matrix.model=ucm", "matrix.solvent_fraction=0"]);
+    check_stays(
+        "ucm",
+        &["matrix.model=ucm", "matrix.solvent_fraction=0"],
+        false,
+    );
 }

@@ -541,7 +541,7 @@ pub const KEYS: &[KeySpec] = &[
         kind: Kind::Choice(SUPG_PARAMETERS),
         default: DefaultValue::Str("transient"),
         unit: "-",
-        meaning: "SUPG parameter of the viscoelastic liquid's conformation transport: transient ((2/dt)^2 + (2|w|/h)^2)^(-1/2), about dt/2 at the usual dt (nearly plain Galerkin), or steady h/(2|w|) (docs/VALIDATION.md, mid-plane drift)",
+        meaning: "SUPG parameter of the viscoelastic liquid's conformation transport: transient ((2/dt)^2 + (2 w/h)^2)^(-1/2), about dt/2 at the usual dt (nearly plain Galerkin), or steady h/(2 w), w the speed relative to the mesh (docs/VALIDATION.md, mid-plane drift)",
         relations: &[],
     },
     KeySpec {

@@ -12,8 +12,8 @@
 //! construction, whatever the discretisation error. On an unsymmetric mesh the same
 //! run drifts with that error (docs/VALIDATION.md, "Mid-plane drift").
 //!
-//! **Construction.** gmsh (OpenCASCADE kernel) meshes the half `x ≥ c_x` of the box
-//! and of the ball. `P` maps two faces of that half into themselves: `x = c_x`
+//! **Construction.** gmsh (built-in kernel, whose periodic copies are
+//! deterministic) meshes the half `x ≥ c_x` of the box and of the ball. `P` maps two faces of that half into themselves: `x = c_x`
 //! (`(y, z) ↦ (−y, −z)` about the centre) and `x = c_x + Lx/2`, which it maps onto
 //! the periodic partner of `x = c_x − Lx/2` (again `(y, z) ↦ (−y, −z)`). Each is
 //! split along `y = 0`, the dividing line cut at `z = c_z` so that no curve maps
@@ -74,114 +74,220 @@ impl Gmsh {
     }
 }
 
-/// The gmsh script of the half `x ≥ 0` (coordinates relative to the box centre).
-fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> String {
-    let (lx, h, lz, r) = (domain.length_x, domain.height, domain.length_z, radius);
-    let (hx, hh, hz) = (0.5 * lx, 0.5 * h, 0.5 * lz);
-    let e = 1e-6 * lx.max(h).max(lz);
-    let bb = |lo: Point, hi: Point| {
-        format!(
-            "BoundingBox{{{:e}, {:e}, {:e}, {:e}, {:e}, {:e}}}",
-            lo[0] - e,
-            lo[1] - e,
-            lo[2] - e,
-            hi[0] + e,
-            hi[1] + e,
-            hi[2] + e
-        )
-    };
-    let mut s = String::new();
-    let w = &mut s;
-    let _ = writeln!(w, "// softbead: half of a point-symmetric particle mesh");
-    let _ = writeln!(w, "SetFactory(\"OpenCASCADE\");");
-    let _ = writeln!(
-        w,
-        "Box(1) = {{0, {:e}, {:e}, {hx:e}, {h:e}, {lz:e}}};",
-        -hh, -hz
-    );
-    let _ = writeln!(w, "Sphere(2) = {{0, 0, 0, {r:e}}};");
-    let _ = writeln!(
-        w,
-        "Box(4) = {{0, {:e}, {:e}, {:e}, {:e}, {:e}}};",
-        -2.0 * r,
-        -2.0 * r,
-        2.0 * r,
-        4.0 * r,
-        4.0 * r
-    );
-    let _ = writeln!(
-        w,
-        "BooleanIntersection(3) = {{ Volume{{2}}; Delete; }}{{ Volume{{4}}; Delete; }};"
-    );
-    // The dividing lines y = 0 of the faces x = 0 and x = Lx/2, cut at z = 0.
-    for (k, x) in [0.0, hx].into_iter().enumerate() {
-        let p = 101 + 3 * k;
-        let _ = writeln!(w, "Point({p}) = {{{x:e}, 0, {:e}}};", -hz);
-        let _ = writeln!(w, "Point({}) = {{{x:e}, 0, 0}};", p + 1);
-        let _ = writeln!(w, "Point({}) = {{{x:e}, 0, {hz:e}}};", p + 2);
-        let l = 101 + 2 * k;
-        let _ = writeln!(w, "Line({l}) = {{{p}, {}}};", p + 1);
-        let _ = writeln!(w, "Line({}) = {{{}, {}}};", l + 1, p + 1, p + 2);
+/// A `.geo` script under construction in gmsh's built-in kernel: named points,
+/// straight lines and arcs about the centre, surfaces from curve loops.
+struct GeoScript {
+    text: String,
+    points: HashMap<&'static str, usize>,
+    curves: HashMap<(&'static str, &'static str), i64>,
+    num_surfaces: usize,
+}
+
+impl GeoScript {
+    fn new() -> Self {
+        GeoScript {
+            text: String::new(),
+            points: HashMap::new(),
+            curves: HashMap::new(),
+            num_surfaces: 0,
+        }
     }
-    let _ = writeln!(
-        w,
-        "v() = BooleanFragments{{ Volume{{1, 3}}; Delete; }}{{ Curve{{101:104}}; Delete; }};"
+
+    fn point(&mut self, name: &'static str, p: Point) {
+        let n = self.points.len() + 1;
+        self.points.insert(name, n);
+        let _ = writeln!(
+            self.text,
+            "Point({n}) = {{{:e}, {:e}, {:e}}};",
+            p[0], p[1], p[2]
+        );
+    }
+
+    /// A straight line, or the arc about the centre point `O` with `arc`.
+    fn curve(&mut self, a: &'static str, b: &'static str, arc: bool) {
+        let n = self.curves.len() as i64 + 1;
+        self.curves.insert((a, b), n);
+        let (pa, pb) = (self.points[a], self.points[b]);
+        if arc {
+            let o = self.points["O"];
+            let _ = writeln!(self.text, "Circle({n}) = {{{pa}, {o}, {pb}}};");
+        } else {
+            let _ = writeln!(self.text, "Line({n}) = {{{pa}, {pb}}};");
+        }
+    }
+
+    /// The curve from `a` to `b`, negative if it was defined from `b` to `a`.
+    fn edge(&self, a: &'static str, b: &'static str) -> i64 {
+        self.curves
+            .get(&(a, b))
+            .copied()
+            .unwrap_or_else(|| -self.curves[&(b, a)])
+    }
+
+    /// The surface bounded by the closed path through `corners` (each step one
+    /// curve); on the sphere about `O` if `spherical`, else plane.
+    fn surface(&mut self, corners: &[&'static str], spherical: bool) -> usize {
+        self.num_surfaces += 1;
+        let n = self.num_surfaces;
+        let loop_: Vec<String> = (0..corners.len())
+            .map(|i| {
+                self.edge(corners[i], corners[(i + 1) % corners.len()])
+                    .to_string()
+            })
+            .collect();
+        let _ = writeln!(self.text, "Curve Loop({n}) = {{{}}};", loop_.join(", "));
+        if spherical {
+            let o = self.points["O"];
+            let _ = writeln!(self.text, "Surface({n}) = {{{n}}} In Sphere {{{o}}};");
+        } else {
+            let _ = writeln!(self.text, "Plane Surface({n}) = {{{n}}};");
+        }
+        n
+    }
+}
+
+/// The gmsh script of the half `x ≥ 0` (coordinates relative to the box centre),
+/// in the built-in kernel: its periodic copies are deterministic, where the
+/// OpenCASCADE kernel's depend on memory addresses. Point names: `O` the centre,
+/// `Y`/`y` `(0, ±R, 0)`, `Z`/`z` `(0, 0, ±R)`, `X` `(R, 0, 0)`; box points
+/// `[ab][lu0][mp]` (x = 0 or Lx/2; the lower wall, the upper wall or y = 0;
+/// z = −Lz/2 or +Lz/2) and `b00` `(Lx/2, 0, 0)`.
+fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> String {
+    let (hx, hh, hz, r) = (
+        0.5 * domain.length_x,
+        0.5 * domain.height,
+        0.5 * domain.length_z,
+        radius,
     );
-    let _ = writeln!(w, "part() = Volume In {};", bb([0.0, -r, -r], [r, r, r]));
-    let _ = writeln!(w, "liquid() = v(); liquid() -= {{part()}};");
-    let _ = writeln!(w, "Physical Volume({MATRIX_VOLUME}) = {{liquid()}};");
-    let _ = writeln!(w, "Physical Volume({PARTICLE_VOLUME}) = {{part()}};");
+    let mut g = GeoScript::new();
+    let _ = writeln!(
+        g.text,
+        "// softbead: half of a point-symmetric particle mesh"
+    );
+    for (name, p) in [
+        ("O", [0.0, 0.0, 0.0]),
+        ("Y", [0.0, r, 0.0]),
+        ("y", [0.0, -r, 0.0]),
+        ("Z", [0.0, 0.0, r]),
+        ("z", [0.0, 0.0, -r]),
+        ("X", [r, 0.0, 0.0]),
+        ("alm", [0.0, -hh, -hz]),
+        ("alp", [0.0, -hh, hz]),
+        ("aum", [0.0, hh, -hz]),
+        ("aup", [0.0, hh, hz]),
+        ("a0m", [0.0, 0.0, -hz]),
+        ("a0p", [0.0, 0.0, hz]),
+        ("blm", [hx, -hh, -hz]),
+        ("blp", [hx, -hh, hz]),
+        ("bum", [hx, hh, -hz]),
+        ("bup", [hx, hh, hz]),
+        ("b0m", [hx, 0.0, -hz]),
+        ("b0p", [hx, 0.0, hz]),
+        ("b00", [hx, 0.0, 0.0]),
+    ] {
+        g.point(name, p);
+    }
+    // The circle of the cut x = 0, the meridians, the diameter split at O.
+    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
+        g.curve(a, b, true);
+    }
+    for b in ["Y", "Z", "y", "z"] {
+        g.curve("X", b, true);
+    }
+    for (a, b) in [
+        ("Z", "O"),
+        ("O", "z"),
+        ("a0m", "z"),
+        ("Z", "a0p"),
+        ("b0m", "b00"),
+        ("b00", "b0p"),
+    ] {
+        g.curve(a, b, false);
+    }
+    for x in ["a", "b"] {
+        // Names are 'static: pick them from a table rather than formatting.
+        let n = |s: &str| -> &'static str {
+            [
+                "alm", "a0m", "aum", "alp", "a0p", "aup", "blm", "b0m", "bum", "blp", "b0p", "bup",
+            ]
+            .into_iter()
+            .find(|k| k[..1] == *x && k[1..] == *s)
+            .expect("a box point")
+        };
+        for (a, b) in [
+            ("lm", "0m"),
+            ("0m", "um"),
+            ("lp", "0p"),
+            ("0p", "up"),
+            ("lm", "lp"),
+            ("um", "up"),
+        ] {
+            g.curve(n(a), n(b), false);
+        }
+    }
+    for (a, b) in [
+        ("alm", "blm"),
+        ("alp", "blp"),
+        ("aum", "bum"),
+        ("aup", "bup"),
+        ("a0m", "b0m"),
+        ("a0p", "b0p"),
+    ] {
+        g.curve(a, b, false);
+    }
+    let mut hemisphere = Vec::new();
+    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
+        hemisphere.push(g.surface(&["X", a, b], true));
+    }
+    let disc_up = g.surface(&["z", "Y", "Z", "O"], false);
+    let disc_down = g.surface(&["Z", "y", "z", "O"], false);
+    let cut_up = g.surface(&["a0m", "z", "Y", "Z", "a0p", "aup", "aum"], false);
+    let cut_down = g.surface(&["a0p", "Z", "y", "z", "a0m", "alm", "alp"], false);
+    let far_up = g.surface(&["b0m", "b00", "b0p", "bup", "bum"], false);
+    let far_down = g.surface(&["b0p", "b00", "b0m", "blm", "blp"], false);
+    let lower_wall = g.surface(&["alm", "blm", "blp", "alp"], false);
+    let upper_wall = g.surface(&["aum", "bum", "bup", "aup"], false);
+    let z_lo = g.surface(&["alm", "blm", "b0m", "bum", "aum", "a0m"], false);
+    let z_hi = g.surface(&["alp", "blp", "b0p", "bup", "aup", "a0p"], false);
+    let list = |v: &[usize]| {
+        v.iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut liquid = hemisphere.clone();
+    liquid.extend([
+        cut_up, cut_down, far_up, far_down, lower_wall, upper_wall, z_lo, z_hi,
+    ]);
+    let mut particle = hemisphere;
+    particle.extend([disc_up, disc_down]);
+    let w = &mut g.text;
+    let _ = writeln!(w, "Surface Loop(1) = {{{}}};", list(&liquid));
+    let _ = writeln!(w, "Volume(1) = {{1}}; // matrix");
+    let _ = writeln!(w, "Surface Loop(2) = {{{}}};", list(&particle));
+    let _ = writeln!(w, "Volume(2) = {{2}}; // particle");
+    let _ = writeln!(w, "Physical Volume({MATRIX_VOLUME}) = {{1}};");
+    let _ = writeln!(w, "Physical Volume({PARTICLE_VOLUME}) = {{2}};");
     // Rotation by π about the x axis: (x, y, z) ↦ (x, −y, −z).
     let rotation = "{1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 1}";
-    for (k, x) in [0.0, hx].into_iter().enumerate() {
+    for (image, original) in [(disc_down, disc_up), (cut_down, cut_up), (far_down, far_up)] {
         let _ = writeln!(
             w,
-            "up{k}() = Surface In {};",
-            bb([x, 0.0, -hz], [x, hh, hz])
-        );
-        let _ = writeln!(
-            w,
-            "down{k}() = Surface In {};",
-            bb([x, -hh, -hz], [x, 0.0, hz])
-        );
-        if k == 0 {
-            // The particle's cross-section and the liquid's part of x = 0 separately.
-            let _ = writeln!(
-                w,
-                "disc_up() = Surface In {};",
-                bb([0.0, 0.0, -r], [0.0, r, r])
-            );
-            let _ = writeln!(
-                w,
-                "disc_down() = Surface In {};",
-                bb([0.0, -r, -r], [0.0, 0.0, r])
-            );
-            let _ = writeln!(w, "up0() -= disc_up(); down0() -= disc_down();");
-            let _ = writeln!(
-                w,
-                "Periodic Surface{{disc_down()}} = {{disc_up()}} Affine {rotation};"
-            );
-        }
-        let _ = writeln!(
-            w,
-            "Periodic Surface{{down{k}()}} = {{up{k}()}} Affine {rotation};"
+            "Periodic Surface {{{image}}} = {{{original}}} Affine {rotation};"
         );
     }
     let _ = writeln!(
         w,
-        "zlo() = Surface In {};",
-        bb([0.0, -hh, -hz], [hx, hh, -hz])
+        "Periodic Surface {{{z_hi}}} = {{{z_lo}}} Translate {{0, 0, {:e}}};",
+        domain.length_z
     );
-    let _ = writeln!(
-        w,
-        "zhi() = Surface In {};",
-        bb([0.0, -hh, hz], [hx, hh, hz])
-    );
-    let _ = writeln!(
-        w,
-        "Periodic Surface{{zhi()}} = {{zlo()}} Translate {{0, 0, {lz:e}}};"
-    );
-    // Size field (module docs).
+    size_field(w, domain, radius, sizes);
+    g.text
+}
+
+/// The size field and meshing options (module docs).
+fn size_field(w: &mut String, domain: &BoxDomain, radius: f64, sizes: &MeshSizes) {
+    let r = radius;
     let factor = super::gmsh::SIZE_FACTOR;
     let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
     let distance = |shift: [f64; 2]| {
@@ -219,7 +325,7 @@ fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> S
     );
     let _ = writeln!(w, "Field[2] = Restrict;");
     let _ = writeln!(w, "Field[2].InField = 1;");
-    let _ = writeln!(w, "Field[2].VolumesList = {{part()}};");
+    let _ = writeln!(w, "Field[2].VolumesList = {{2}};");
     let _ = writeln!(w, "Field[3] = Min;");
     let _ = writeln!(w, "Field[3].FieldsList = {{2, {}}};", outside.join(", "));
     let _ = writeln!(w, "Background Field = 3;");
@@ -231,7 +337,6 @@ fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> S
     let _ = writeln!(w, "Mesh.Algorithm3D = 1; // Delaunay");
     let _ = writeln!(w, "Mesh.Optimize = 1;");
     let _ = writeln!(w, "Mesh.MeshSizeFactor = {factor:e};");
-    s
 }
 
 /// The sphere itself (shift `(0, 0)`) and the periodic images `(i Lx, k Lz)` within
