@@ -13,7 +13,6 @@ mod memory;
 mod plot_cmd;
 mod plots;
 mod progress;
-mod remesh_rate;
 mod resources;
 mod run;
 mod rundir;

@@ -1,5 +1,6 @@
-//! `softbead run [CONFIG.toml]` and `softbead resume DIR`: the time loop and
-//! everything it writes into the run directory ([`crate::rundir`]).
+//! `softbead run [CONFIG.toml]` and `softbead resume DIR`: a shell over the
+//! library's run driver ([`softbead::run::Run`]) and everything it writes into
+//! the run directory ([`crate::rundir`]), the driver's observer here.
 //!
 //! A run takes `N = round(run.strain / run.dt)` steps of `Δt = run.strain / N`
 //! (so the last step lands on `run.strain`), or stops earlier when steady if
@@ -45,18 +46,20 @@ use crate::memory::{self, MemoryEstimate};
 use crate::plots;
 use crate::progress::{clock, Progress};
 use crate::resources::peak_rss_mb;
-use crate::rundir::{self, Bookkeeping, Outputs, Series, SeriesRow};
+use crate::rundir::{self, Outputs, Series, SeriesRow};
 use crate::safety;
 use crate::CliError;
 use clap::Args;
 use serde_json::json;
-use softbead::analysis::steady::{Sample, SteadyTest, SteadyValues};
+use softbead::analysis::steady::{SteadyTest, SteadyValues};
 use softbead::fem::stokes_solver::StokesSolverKind;
 use softbead::mesh::mesher::MeshSizes;
 use softbead::physics::giesekus::Giesekus;
-use softbead::sim::{
-    Liquid, Parameters, Recovery, SafetyPolicy, Simulation, StepFailure, StepReport,
+pub use softbead::run::steps_and_dt;
+use softbead::run::{
+    remesh_rate, Bookkeeping, Observer, OutputEntry, Run, RunError, RunSettings, Status,
 };
+use softbead::sim::{Liquid, Parameters, Recovery, Simulation, StepFailure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -158,20 +161,6 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
     })
 }
 
-/// `N = round(strain/dt)` (at least 1) and the step `strain/N` that ends on
-/// `strain` (equal to `dt` whenever `strain` is a whole multiple of it).
-pub fn steps_and_dt(strain: f64, dt: f64) -> (u64, f64) {
-    let n = ((strain / dt).round() as u64).max(1);
-    (n, strain / n as f64)
-}
-
-/// Whether step `s` (of `dt`) is one of the outputs every `output_every`:
-/// the step nearest to `k · output_every` for some `k ≥ 1`.
-fn is_output_step(s: u64, dt: f64, output_every: f64) -> bool {
-    let k = (s as f64 * dt / output_every).round();
-    k >= 1.0 && (k * output_every / dt).round() as u64 == s
-}
-
 /// The steady test of a run with tolerance `tolerance` (`run.steady_tolerance`).
 fn steady_test(tolerance: f64) -> SteadyTest {
     SteadyTest {
@@ -193,17 +182,6 @@ fn steady_json(v: &SteadyValues, row: &SeriesRow) -> serde_json::Value {
         "y_c": row.centroid[1],
         "y_c_over_H": row.y_c_over_h,
     })
-}
-
-/// The samples of the steady test.
-fn samples(rows: &[SeriesRow]) -> Vec<Sample> {
-    rows.iter()
-        .map(|r| Sample {
-            strain: r.strain,
-            deformation: r.deformation,
-            theta_deg: r.theta_deg,
-        })
-        .collect()
 }
 
 fn input(e: config::ConfigError) -> CliError {
@@ -320,32 +298,25 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         from_mesh.mb
     ));
     let series = Series::create(&dir)?;
-    let book = Bookkeeping {
-        step: 0,
-        exact_restart: true,
-        fields: Vec::new(),
-        surface: Vec::new(),
-        times: serde_json::Value::Null,
-        wall_s: 0.0,
-        sessions: 0,
-        output_pending: false,
-        recoveries: Vec::new(),
-    };
-    let mut driver = Driver::new(
-        dir,
-        config,
+    let mut run = Run::new(
         sim,
-        series,
+        settings(&config, total),
         Vec::new(),
-        book,
-        progress,
-        stop,
+        Bookkeeping::new_run(),
         started,
     );
-    driver.setup_s = started.elapsed().as_secs_f64();
-    driver.memory = memory_json(Some(&from_config), &from_mesh, &driver.config);
-    driver.checkpoint()?;
-    driver.run(total)
+    let mut session = Session {
+        outputs: Outputs::new(&dir),
+        dir,
+        memory: memory_json(Some(&from_config), &from_mesh, &config),
+        config,
+        series,
+        progress,
+        stop,
+        setup_s: started.elapsed().as_secs_f64(),
+    };
+    run.checkpoint(&mut session)?;
+    finish(run, session)
 }
 
 /// `softbead resume`.
@@ -470,317 +441,158 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
             dir.join(rundir::CHECKPOINT_FILE).display()
         ))
     })?;
-    let mut driver = Driver::new(
-        dir, config, sim, series, rows, book, progress, stop, started,
-    );
-    driver.outputs.write_indexes()?;
-    driver.setup_s = started.elapsed().as_secs_f64();
-    driver.memory = memory_json(None, &from_mesh, &driver.config);
-    driver.run(total)
+    let run = Run::new(sim, settings(&config, total), rows, book, started);
+    rundir::write_indexes(&dir, &run.outputs)?;
+    let session = Session {
+        outputs: Outputs::new(&dir),
+        dir,
+        memory: memory_json(None, &from_mesh, &config),
+        config,
+        series,
+        progress,
+        stop,
+        setup_s: started.elapsed().as_secs_f64(),
+    };
+    finish(run, session)
 }
 
-/// How a session of the time loop ended.
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Status {
-    /// Still going (summaries written at checkpoints).
-    Running,
-    /// Reached `run.strain`.
-    Finished,
-    /// Stopped when steady (`run.stop_when_steady`).
-    Steady,
-    /// Stopped by a signal, after a checkpoint.
-    Interrupted,
-    /// A step failed.
-    Failed,
-}
-
-impl Status {
-    fn as_str(self) -> &'static str {
-        match self {
-            Status::Running => "running",
-            Status::Finished => "finished",
-            Status::Steady => "steady",
-            Status::Interrupted => "interrupted",
-            Status::Failed => "failed",
-        }
+/// The run's settings from `[run]`, ending at step `total`.
+fn settings(config: &Config, total: u64) -> RunSettings {
+    RunSettings {
+        total_steps: total,
+        output_every: config.run.output_every,
+        checkpoint_every: u64::from(config.run.checkpoint_every),
+        stop_when_steady: config.run.stop_when_steady,
+        steady_test: steady_test(config.run.steady_tolerance),
+        policy: safety::policy(config),
     }
 }
 
-/// The time loop and its writers.
-struct Driver {
+/// The writers of a run directory: the observer of the library's [`Run`].
+struct Session {
     dir: PathBuf,
     config: Config,
-    sim: Simulation,
     series: Series,
-    /// Every row of `series.csv` so far.
-    rows: Vec<SeriesRow>,
     outputs: Outputs,
     progress: Progress,
     stop: Arc<AtomicBool>,
-    /// Start of this session.
-    started: Instant,
     /// Seconds of this session before the loop (meshing or reading).
     setup_s: f64,
-    /// Wall-clock seconds of the earlier sessions, up to their checkpoint.
-    wall_before: f64,
-    /// Sessions including this one.
-    sessions: u32,
-    /// Step and exactness of the last checkpoint written.
-    last_checkpoint: (u64, bool),
-    /// The steady test.
-    steady_test: SteadyTest,
-    /// The samples of the steady test (one per row).
-    samples: Vec<Sample>,
-    /// The steady values and the row of the first step at which the test passed.
-    steady: Option<(SteadyValues, SeriesRow)>,
-    /// Steps completed.
-    completed: u64,
-    /// An output waits for the next step's flow field.
-    output_pending: bool,
-    /// The checks' limits.
-    policy: SafetyPolicy,
-    /// Problems overcome so far (all sessions, up to the last step).
-    recoveries: Vec<Recovery>,
     /// The memory estimates and limit, for the summary.
     memory: serde_json::Value,
-    /// This session has warned of a busy remesh window.
-    remesh_warned: bool,
 }
 
-impl Driver {
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        dir: PathBuf,
-        config: Config,
-        sim: Simulation,
-        series: Series,
-        rows: Vec<SeriesRow>,
-        book: Bookkeeping,
-        progress: Progress,
-        stop: Arc<AtomicBool>,
-        started: Instant,
-    ) -> Self {
-        let sim_step = sim.state.step;
-        let steady_test = steady_test(config.run.steady_tolerance);
-        let policy = safety::policy(&config);
-        // The first steady step among the rows kept by a resumed run.
-        let samples = samples(&rows);
-        let steady = steady_test
-            .first_steady(&samples)
-            .map(|(n, v)| (v, rows[n - 1]));
-        Driver {
-            outputs: Outputs::new(&dir, book.fields, book.surface),
-            dir,
-            config,
-            sim,
-            series,
-            rows,
-            progress,
-            stop,
-            started,
-            setup_s: 0.0,
-            wall_before: book.wall_s,
-            sessions: book.sessions + 1,
-            last_checkpoint: (book.step, book.exact_restart),
-            steady_test,
-            samples,
-            steady,
-            completed: sim_step,
-            output_pending: book.output_pending,
-            policy,
-            recoveries: book.recoveries,
-            memory: serde_json::Value::Null,
-            remesh_warned: false,
-        }
+impl Observer for Session {
+    type Error = CliError;
+
+    fn stop_requested(&mut self) -> bool {
+        self.stop.load(Ordering::SeqCst)
     }
 
-    /// Steps completed (a failed step may have advanced the state's counter
-    /// before it failed, e.g. in the remesh that ends it).
-    fn step_number(&self) -> u64 {
-        self.completed
+    fn recovery(&mut self, recovery: &Recovery) {
+        self.progress.note(&format!(
+            "step {} (strain {}): {}; {}",
+            recovery.step, recovery.strain, recovery.cause, recovery.action
+        ));
     }
 
-    /// Strain of the last completed step, `step · Δt` (one rounding, the
-    /// same in a resumed run).
-    fn strain(&self) -> f64 {
-        self.completed as f64 * self.sim.params.dt
+    fn row(&mut self, row: &SeriesRow) -> Result<(), CliError> {
+        self.series.push(row)
     }
 
-    fn wall_s(&self) -> f64 {
-        self.wall_before + self.started.elapsed().as_secs_f64()
+    fn warning(&mut self, text: &str) {
+        self.progress.note(&format!("warning: {text}"));
     }
 
-    /// Steps until `total`, or until steady, interrupted or failed.
-    fn run(mut self, total: u64) -> Result<ExitCode, CliError> {
-        let checkpoint_every = u64::from(self.config.run.checkpoint_every);
-        let output_every = self.config.run.output_every;
-        let dt = self.sim.params.dt;
-        let stop_when_steady = self.config.run.stop_when_steady;
-        let mut status = Status::Finished;
-        while self.step_number() < total {
-            if stop_when_steady && self.steady.is_some() {
-                status = Status::Steady;
-                break;
-            }
-            if self.stop.load(Ordering::SeqCst) {
-                status = Status::Interrupted;
-                break;
-            }
-            let report = match self.sim.safe_step(&self.policy) {
-                Ok(r) => {
-                    for recovery in &r.recoveries {
-                        self.progress.note(&format!(
-                            "step {} (strain {}): {}; {}",
-                            recovery.step, recovery.strain, recovery.cause, recovery.action
-                        ));
-                    }
-                    self.recoveries.extend(r.recoveries);
-                    r.report
-                }
-                Err(failure) => return self.fail(failure),
-            };
-            self.completed = self.sim.state.step;
-            let row = self.row(&report);
-            self.series.push(&row)?;
-            self.rows.push(row);
-            self.samples.extend(samples(&[row]));
-            if !self.remesh_warned {
-                let size = self.config.mesh.size_particle;
-                if let Some(w) = crate::remesh_rate::latest_warning(&self.rows, size) {
-                    self.progress.note(&format!("warning: {w}"));
-                    self.remesh_warned = true;
-                }
-            }
-            if self.steady.is_none() {
-                self.steady = self.steady_test.check(&self.samples).map(|v| (v, row));
-                if let Some((v, _)) = &self.steady {
-                    self.progress.note(&format!(
-                        "steady at strain {:.3} (step {}): D = {:.5} ± {:.5}, theta = {:.3} ± {:.3} deg",
-                        v.strain, row.step, v.deformation, v.deformation_ripple, v.theta_deg,
-                        v.theta_ripple_deg
-                    ));
-                }
-            }
-            let s = self.step_number();
-            if is_output_step(s, dt, output_every) || self.output_pending {
-                // After a remesh the new mesh has no velocity yet: the output
-                // then waits one step for it (at that step's strain).
-                self.output_pending = self.sim.fields.is_none();
-                if !self.output_pending {
-                    self.output()?;
-                }
-            }
-            if s % checkpoint_every == 0 {
-                self.checkpoint()?;
-            }
-            self.progress
-                .step(s, row.strain, row.deformation, row.theta_deg);
-        }
-        if status == Status::Finished && stop_when_steady && self.steady.is_some() {
-            status = Status::Steady;
-        }
-        let s = self.step_number();
-        if status == Status::Interrupted {
-            if self.last_checkpoint.0 != s {
-                self.checkpoint()?;
-            }
-            self.plots();
-        } else if s > 0 && self.outputs.fields.last().map(|e| e.strain) != Some(self.strain()) {
-            // The final fields (after the last checkpoint, so that a resumed
-            // run does not keep an output an uninterrupted one would not have).
-            self.output()?;
-        } else {
-            self.plots();
-        }
-        self.write_summary(status, None)?;
-        self.progress.finish();
-        self.report(status);
-        Ok(if status == Status::Interrupted {
-            ExitCode::from(EXIT_INTERRUPTED)
-        } else {
-            ExitCode::SUCCESS
-        })
-    }
-
-    /// The series row of the step just taken.
-    fn row(&self, report: &StepReport) -> SeriesRow {
-        let shape = &report.shape;
-        SeriesRow {
-            step: self.step_number(),
-            strain: self.strain(),
-            deformation: shape.deformation,
-            theta_deg: shape.theta_deg,
-            length: shape.length,
-            breadth: shape.breadth,
-            width: shape.width,
-            centroid: shape.centroid,
-            volume_ratio: shape.volume / self.sim.state.initial_volume,
-            y_c_over_h: shape.centroid[1] / self.sim.params.height(),
-            min_eig_b: report.min_eig_b,
-            stokes_iterations: report.stokes.iterations as u64,
-            stokes_residual: report.stokes.relative_residual,
-            remeshes: self.sim.state.num_remeshes,
-            min_eig_c: report.min_eig_c,
-        }
+    fn steady(&mut self, v: &SteadyValues, row: &SeriesRow) {
+        self.progress.note(&format!(
+            "steady at strain {:.3} (step {}): D = {:.5} ± {:.5}, theta = {:.3} ± {:.3} deg",
+            v.strain,
+            row.step,
+            v.deformation,
+            v.deformation_ripple,
+            v.theta_deg,
+            v.theta_ripple_deg
+        ));
     }
 
     /// VTU fields of the current state, then the plots.
-    fn output(&mut self) -> Result<(), CliError> {
-        let strain = self.strain();
-        self.outputs.write(&self.sim, strain)?;
-        self.plots();
-        Ok(())
+    fn output(&mut self, run: &Run) -> Result<(OutputEntry, OutputEntry), CliError> {
+        let entries = self.outputs.write(&run.sim, run.strain(), &run.outputs)?;
+        self.plots(run);
+        Ok(entries)
     }
 
+    /// Writes `checkpoint.json` for the current state, then a "running" summary.
+    fn checkpoint(&mut self, run: &Run, book: &Bookkeeping) -> Result<(), CliError> {
+        rundir::write_checkpoint(&self.dir, book, &run.sim.params, &run.sim.state)?;
+        self.write_summary(run, Status::Running, None)
+    }
+
+    fn ended_without_output(&mut self, run: &Run) {
+        self.plots(run);
+    }
+
+    fn stepped(&mut self, run: &Run, row: &SeriesRow) {
+        self.progress.step(
+            run.step_number(),
+            row.strain,
+            row.deformation,
+            row.theta_deg,
+        );
+    }
+}
+
+/// Runs the time loop of `run` to its end, then the summary and the closing
+/// lines (or the failure's files and error).
+fn finish(mut run: Run, mut session: Session) -> Result<ExitCode, CliError> {
+    let status = match run.run(&mut session) {
+        Ok(status) => status,
+        Err(RunError::Step(failure)) => return session.fail(&run, failure),
+        Err(RunError::Observer(e)) => return Err(e),
+    };
+    session.write_summary(&run, status, None)?;
+    session.progress.finish();
+    session.report(&run, status);
+    Ok(if status == Status::Interrupted {
+        ExitCode::from(EXIT_INTERRUPTED)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+impl Session {
     /// Redraws the plots and the particle's section; a failure is reported,
     /// not fatal.
-    fn plots(&self) {
-        if let Err(e) = plots::write_plots(&self.dir, &self.rows) {
+    fn plots(&self, run: &Run) {
+        if let Err(e) = plots::write_plots(&self.dir, run.rows()) {
             self.progress.note(&format!("warning: {e}"));
         }
-        let surface = self.sim.surface_triangles();
-        let z_c = self.rows.last().map_or_else(
+        let surface = run.sim.surface_triangles();
+        let z_c = run.rows().last().map_or_else(
             || softbead::analysis::shape::shape_metrics(&surface).centroid[2],
             |r| r.centroid[2],
         );
-        let height = self.sim.params.height();
+        let height = run.sim.params.height();
         if let Err(e) =
-            plots::write_particle_section(&self.dir, &surface, z_c, height, self.strain())
+            plots::write_particle_section(&self.dir, &surface, z_c, height, run.strain())
         {
             self.progress.note(&format!("warning: {e}"));
         }
     }
 
-    /// Writes `checkpoint.json` for the current state, then a "running" summary.
-    fn checkpoint(&mut self) -> Result<(), CliError> {
-        let book = Bookkeeping {
-            step: self.step_number(),
-            exact_restart: true,
-            fields: self.outputs.fields.clone(),
-            surface: self.outputs.surface.clone(),
-            times: serde_json::to_value(self.sim.times).expect("stage times serialise"),
-            wall_s: self.wall_s(),
-            sessions: self.sessions,
-            output_pending: self.output_pending,
-            recoveries: self.recoveries.clone(),
-        };
-        rundir::write_checkpoint(&self.dir, &book, &self.sim.params, &self.sim.state)?;
-        self.last_checkpoint = (book.step, book.exact_restart);
-        self.write_summary(Status::Running, None)
-    }
-
     /// A failed step: the failing state's fields, summary, plots, and the
     /// error for `main` (exit code 1).
-    fn fail(mut self, failure: StepFailure) -> Result<ExitCode, CliError> {
+    fn fail(&mut self, run: &Run, failure: StepFailure) -> Result<ExitCode, CliError> {
         self.progress.finish();
-        let from = self.strain();
+        let from = run.strain();
         // Strains as step · Δt, one rounding, as in series.csv.
         let to = failure.step as f64 * failure.dt;
         let message = format!(
             "step {} (strain {} to {}) failed: {failure}",
             failure.step, from, to
         );
-        let fields = match safety::write_failing_state(&self.dir, &self.sim, to) {
+        let fields = match safety::write_failing_state(&self.dir, &run.sim, to) {
             Ok(()) => format!(
                 "{} and {} hold the failing state's fields",
                 safety::FAILURE_FILES[0],
@@ -790,9 +602,9 @@ impl Driver {
                 format!("the failing state's fields could not be written ({e})")
             }
         };
-        self.plots();
-        self.write_summary(Status::Failed, Some(&message))?;
-        let (step, _) = self.last_checkpoint;
+        self.plots(run);
+        self.write_summary(run, Status::Failed, Some(&message))?;
+        let (step, _) = run.last_checkpoint();
         Err(CliError::Failed(format!(
             "{message}\n  run directory {}: series.csv has the steps before; checkpoint.json \
              (step {step}) is kept; {fields}",
@@ -800,14 +612,20 @@ impl Driver {
         )))
     }
 
-    fn write_summary(&mut self, status: Status, message: Option<&str>) -> Result<(), CliError> {
-        let summary = self.summary(status, message);
+    fn write_summary(
+        &mut self,
+        run: &Run,
+        status: Status,
+        message: Option<&str>,
+    ) -> Result<(), CliError> {
+        let summary = self.summary(run, status, message);
         rundir::write_text(&self.dir, rundir::SUMMARY_FILE, &pretty(&summary))
     }
 
     /// `summary.json`.
-    fn summary(&self, status: Status, message: Option<&str>) -> serde_json::Value {
-        let height = self.sim.params.height();
+    fn summary(&self, run: &Run, status: Status, message: Option<&str>) -> serde_json::Value {
+        let sim = &run.sim;
+        let height = sim.params.height();
         let values = |r: &SeriesRow| {
             json!({
                 "step": r.step,
@@ -824,21 +642,23 @@ impl Driver {
                 "volume": r.volume_ratio,
             })
         };
-        let last = self.rows.last();
-        let test = &self.steady_test;
-        let (checkpoint_step, exact) = self.last_checkpoint;
-        let mesh = &self.sim.state.mesh;
+        let rows = run.rows();
+        let last = rows.last();
+        let test = &run.settings.steady_test;
+        let (checkpoint_step, exact) = run.last_checkpoint();
+        let mesh = &sim.state.mesh;
+        let recoveries = run.recoveries();
         json!({
             "status": status.as_str(),
             "message": message,
             "softbead_version": env!("CARGO_PKG_VERSION"),
-            "steps": self.step_number(),
-            "strain": self.strain(),
+            "steps": run.step_number(),
+            "strain": run.strain(),
             "target_strain": self.config.run.strain,
-            "dt": self.sim.params.dt,
+            "dt": sim.params.dt,
             "wall_separation_H": height,
             "final": last.map(values),
-            "steady": self.steady.is_some(),
+            "steady": run.steady().is_some(),
             "steady_criterion": format!(
                 "the means of D and theta over the last {:.4} strain units and the {:.4} \
                  before differ by less than {} relative (run.steady_tolerance) and {} deg",
@@ -847,56 +667,56 @@ impl Driver {
             "steady_tolerance": test.tolerance,
             "steady_theta_tolerance_deg": test.theta_tolerance,
             "steady_window_strain": test.window,
-            "steady_values": self.steady.as_ref().map(|(v, r)| steady_json(v, r)),
+            "steady_values": run.steady().map(|(v, r)| steady_json(v, r)),
             "steady_at_end": last
-                .and_then(|r| test.check(&self.samples).map(|v| steady_json(&v, r))),
-            "wall_s": self.wall_s(),
-            "wall_s_this_session": self.started.elapsed().as_secs_f64(),
+                .and_then(|r| test.check(run.samples()).map(|v| steady_json(&v, r))),
+            "wall_s": run.wall_s(),
+            "wall_s_this_session": run.started().elapsed().as_secs_f64(),
             "setup_s_this_session": self.setup_s,
-            "sessions": self.sessions,
-            "remeshes": self.sim.state.num_remeshes,
-            "dofs": self.sim.num_dofs(),
-            "unknowns": self.sim.num_unknowns(),
+            "sessions": run.sessions(),
+            "remeshes": sim.state.num_remeshes,
+            "dofs": sim.num_dofs(),
+            "unknowns": sim.num_unknowns(),
             "cells": mesh.num_cells(),
-            "stage_times_s": self.sim.times,
+            "stage_times_s": sim.times,
             "peak_rss_mb": peak_rss_mb(),
             "memory_estimate": self.memory,
-            "dt_retries": self.recoveries.iter().filter(|r| r.action.contains("retried")).count(),
-            "recoveries": self.recoveries,
-            "warnings": crate::remesh_rate::run_warning(&self.rows, self.config.mesh.size_particle)
+            "dt_retries": recoveries.iter().filter(|r| r.action.contains("retried")).count(),
+            "recoveries": recoveries,
+            "warnings": remesh_rate::run_warning(rows, self.config.mesh.size_particle)
                 .into_iter()
                 .collect::<Vec<_>>(),
             "checkpoint": {
                 "step": checkpoint_step,
-                "strain": checkpoint_step as f64 * self.sim.params.dt,
+                "strain": checkpoint_step as f64 * sim.params.dt,
                 "exact_restart": exact,
             },
         })
     }
 
     /// The closing lines for people.
-    fn report(&self, status: Status) {
+    fn report(&self, run: &Run, status: Status) {
         let dir = self.dir.display();
-        let wall = clock(self.started.elapsed().as_secs_f64());
+        let wall = clock(run.started().elapsed().as_secs_f64());
         let what = match status {
             Status::Interrupted => format!(
                 "interrupted at step {} (strain {:.4}); checkpoint written: continue with \
                  `softbead resume {dir}`",
-                self.step_number(),
-                self.strain()
+                run.step_number(),
+                run.strain()
             ),
             Status::Steady => format!(
                 "steady at strain {:.4}; stopped (run.stop_when_steady)",
-                self.strain()
+                run.strain()
             ),
             _ => format!(
                 "finished: {} steps, strain {:.4}",
-                self.step_number(),
-                self.strain()
+                run.step_number(),
+                run.strain()
             ),
         };
         self.progress.note(&format!("{what} ({wall})"));
-        if let Some(r) = self.rows.last() {
+        if let Some(r) = run.rows().last() {
             self.progress.note(&format!(
                 "  D = {:.5}  theta = {:.3} deg  y_c/H = {:.5}  volume = {:.6}  remeshes {}",
                 r.deformation, r.theta_deg, r.y_c_over_h, r.volume_ratio, r.remeshes
@@ -947,26 +767,6 @@ mod tests {
         }
         names.sort();
         assert!(names.len() >= 4, "{names:?}");
-    }
-
-    #[test]
-    fn steps_end_on_the_strain() {
-        assert_eq!(steps_and_dt(10.0, 0.02), (500, 0.02));
-        assert_eq!(steps_and_dt(0.2, 0.02), (10, 0.02));
-        assert_eq!(steps_and_dt(0.1, 0.02), (5, 0.02));
-        let (n, dt) = steps_and_dt(0.25, 0.02);
-        assert_eq!(n, 13);
-        assert!((n as f64 * dt - 0.25).abs() < 1e-15);
-    }
-
-    #[test]
-    fn outputs_fall_on_the_nearest_steps() {
-        let steps = |dt: f64, every: f64, n: u64| -> Vec<u64> {
-            (1..=n).filter(|&s| is_output_step(s, dt, every)).collect()
-        };
-        assert_eq!(steps(0.02, 1.0, 200), vec![50, 100, 150, 200]);
-        assert_eq!(steps(0.3, 1.0, 10), vec![3, 7, 10]);
-        assert_eq!(steps(0.02, 0.01, 3), vec![1, 2, 3]);
     }
 
     #[test]

@@ -16,12 +16,13 @@
 //! ([`softbead::io::write_atomic`]); `series.csv` grows by whole, flushed rows.
 
 use crate::CliError;
-use serde::{Deserialize, Serialize};
 use softbead::io::csv::{read_csv, CsvWriter};
 use softbead::io::vtu::{PvdIndex, SurfaceWriter, VtuMesh, VtuSurface, VtuWriter};
 use softbead::io::write_atomic;
 use softbead::mesh::Subdomain;
 use softbead::physics::tensor::{Sym3, SYM_IDENTITY};
+use softbead::run::CheckpointError;
+pub use softbead::run::{Bookkeeping, Checkpoint, OutputEntry, SeriesRow, SERIES_COLUMNS};
 use softbead::sim::{Parameters, Simulation, State};
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, Write};
@@ -35,31 +36,6 @@ pub const FIELDS_DIR: &str = "fields";
 pub const FIELDS_PVD: &str = "fields.pvd";
 pub const SURFACE_PVD: &str = "surface.pvd";
 pub const PLOT_FILES: [&str; 3] = ["D.png", "theta.png", "yc.png"];
-
-/// The columns of `series.csv`, in order. Lengths in R, angles in degrees,
-/// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
-/// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
-/// `remeshes` is the running count; `min_eig_c` the smallest eigenvalue of
-/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid).
-pub const SERIES_COLUMNS: [&str; 17] = [
-    "step",
-    "strain",
-    "D",
-    "theta_deg",
-    "L",
-    "B",
-    "W",
-    "x_c",
-    "y_c",
-    "z_c",
-    "volume",
-    "y_c_over_H",
-    "min_eig_b",
-    "stokes_iterations",
-    "stokes_residual",
-    "remeshes",
-    "min_eig_c",
-];
 
 /// Files a run writes at the top of its directory (the VTU files go below
 /// [`FIELDS_DIR`]).
@@ -186,73 +162,6 @@ pub fn write_text(dir: &Path, name: &str, text: &str) -> Result<(), CliError> {
     write_atomic(&path, |w| w.write_all(text.as_bytes())).map_err(|e| io_error("write", &path, e))
 }
 
-/// One row of `series.csv`, as the run keeps it in memory (for the steady
-/// test and the plots).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SeriesRow {
-    pub step: u64,
-    pub strain: f64,
-    pub deformation: f64,
-    pub theta_deg: f64,
-    pub length: f64,
-    pub breadth: f64,
-    pub width: f64,
-    pub centroid: [f64; 3],
-    pub volume_ratio: f64,
-    pub y_c_over_h: f64,
-    pub min_eig_b: f64,
-    pub stokes_iterations: u64,
-    pub stokes_residual: f64,
-    pub remeshes: u64,
-    /// Smallest eigenvalue of the liquid's conformation C (1 for a Newtonian liquid).
-    pub min_eig_c: f64,
-}
-
-impl SeriesRow {
-    /// The values in [`SERIES_COLUMNS`] order.
-    fn values(&self) -> [f64; 17] {
-        [
-            self.step as f64,
-            self.strain,
-            self.deformation,
-            self.theta_deg,
-            self.length,
-            self.breadth,
-            self.width,
-            self.centroid[0],
-            self.centroid[1],
-            self.centroid[2],
-            self.volume_ratio,
-            self.y_c_over_h,
-            self.min_eig_b,
-            self.stokes_iterations as f64,
-            self.stokes_residual,
-            self.remeshes as f64,
-            self.min_eig_c,
-        ]
-    }
-
-    fn from_values(v: &[f64]) -> Self {
-        SeriesRow {
-            step: v[0] as u64,
-            strain: v[1],
-            deformation: v[2],
-            theta_deg: v[3],
-            length: v[4],
-            breadth: v[5],
-            width: v[6],
-            centroid: [v[7], v[8], v[9]],
-            volume_ratio: v[10],
-            y_c_over_h: v[11],
-            min_eig_b: v[12],
-            stokes_iterations: v[13] as u64,
-            stokes_residual: v[14],
-            remeshes: v[15] as u64,
-            min_eig_c: v[16],
-        }
-    }
-}
-
 /// `series.csv`, open for appending whole rows.
 pub struct Series {
     path: PathBuf,
@@ -336,38 +245,25 @@ impl Series {
     }
 }
 
-/// One `.pvd` entry as stored in a checkpoint.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct OutputEntry {
-    /// Strain of the output.
-    pub strain: f64,
-    /// The file, relative to the run directory.
-    pub file: String,
-}
-
-/// The VTU outputs written so far and the layouts of the current mesh.
+/// The writer of the VTU outputs, with the layouts of the current mesh.
 pub struct Outputs {
     dir: PathBuf,
-    /// Volume files, in order.
-    pub fields: Vec<OutputEntry>,
-    /// Surface files, in order.
-    pub surface: Vec<OutputEntry>,
     /// Layouts, rebuilt when the mesh changes (tagged with the remesh count).
     layouts: Option<(u64, VtuMesh, VtuSurface)>,
 }
 
 impl Outputs {
-    pub fn new(dir: &Path, fields: Vec<OutputEntry>, surface: Vec<OutputEntry>) -> Self {
+    pub fn new(dir: &Path) -> Self {
         Outputs {
             dir: dir.to_path_buf(),
-            fields,
-            surface,
             layouts: None,
         }
     }
 
     /// Writes `fields/fields_NNNN.vtu` and `fields/surface_NNNN.vtu` for the
-    /// current state of `sim`, at strain `strain`, and rewrites both indexes.
+    /// current state of `sim`, at strain `strain` (`NNNN` the number of
+    /// outputs `written` so far), and rewrites both indexes with the new
+    /// entries after the `written` ones; returns the new entries.
     ///
     /// Volume fields: `velocity` (continuous), `pressure` (one value per side
     /// at the particle surface), `particle_stress` τ = G_p(B − I) and
@@ -380,14 +276,19 @@ impl Outputs {
     /// Velocity and pressure are those of the state's last Stokes solve; a
     /// state without one (just remeshed, or just read from a checkpoint) is
     /// written without them rather than with zeros.
-    pub fn write(&mut self, sim: &Simulation, strain: f64) -> Result<(), CliError> {
+    pub fn write(
+        &mut self,
+        sim: &Simulation,
+        strain: f64,
+        written: &softbead::run::Outputs,
+    ) -> Result<(OutputEntry, OutputEntry), CliError> {
         let mesh = &sim.state.mesh;
         let remeshes = sim.state.num_remeshes;
         if self.layouts.as_ref().is_none_or(|(r, _, _)| *r != remeshes) {
             self.layouts = Some((remeshes, VtuMesh::new(mesh), VtuSurface::interface(mesh)));
         }
         let (_, volume, surface) = self.layouts.as_ref().expect("built above");
-        let index = self.fields.len();
+        let index = written.fields.len();
         let fields_name = format!("{FIELDS_DIR}/fields_{index:04}.vtu");
         let surface_name = format!("{FIELDS_DIR}/surface_{index:04}.vtu");
         write_vtu_pair(
@@ -396,15 +297,21 @@ impl Outputs {
             (volume, &self.dir.join(&fields_name)),
             (surface, &self.dir.join(&surface_name)),
         )?;
-        self.fields.push(OutputEntry {
-            strain,
-            file: fields_name,
-        });
-        self.surface.push(OutputEntry {
-            strain,
-            file: surface_name,
-        });
-        self.write_indexes()
+        let new = (
+            OutputEntry {
+                strain,
+                file: fields_name,
+            },
+            OutputEntry {
+                strain,
+                file: surface_name,
+            },
+        );
+        let mut all = written.clone();
+        all.fields.push(new.0.clone());
+        all.surface.push(new.1.clone());
+        write_indexes(&self.dir, &all)?;
+        Ok(new)
     }
 }
 
@@ -466,19 +373,20 @@ pub fn write_vtu_pair(
     Ok(())
 }
 
-impl Outputs {
-    /// Rewrites `fields.pvd` and `surface.pvd` from the entries.
-    pub fn write_indexes(&self) -> Result<(), CliError> {
-        for (name, entries) in [(FIELDS_PVD, &self.fields), (SURFACE_PVD, &self.surface)] {
-            let mut index = PvdIndex::new();
-            for e in entries {
-                index.push(e.strain, e.file.clone());
-            }
-            let path = self.dir.join(name);
-            write_atomic(&path, |w| index.write(w)).map_err(|e| io_error("write", &path, e))?;
+/// Rewrites `DIR/fields.pvd` and `DIR/surface.pvd` from the entries.
+pub fn write_indexes(dir: &Path, outputs: &softbead::run::Outputs) -> Result<(), CliError> {
+    for (name, entries) in [
+        (FIELDS_PVD, &outputs.fields),
+        (SURFACE_PVD, &outputs.surface),
+    ] {
+        let mut index = PvdIndex::new();
+        for e in entries {
+            index.push(e.strain, e.file.clone());
         }
-        Ok(())
+        let path = dir.join(name);
+        write_atomic(&path, |w| index.write(w)).map_err(|e| io_error("write", &path, e))?;
     }
+    Ok(())
 }
 
 /// The outputs listed in `fields.pvd` and `surface.pvd`, if both parse, list
@@ -513,62 +421,6 @@ fn vtk_order(s: &Sym3) -> Sym3 {
     [s[0], s[1], s[2], s[3], s[5], s[4]]
 }
 
-/// Tag and version of the checkpoint format.
-pub const CHECKPOINT_FORMAT: &str = "softbead-checkpoint";
-pub const CHECKPOINT_VERSION: u32 = 1;
-
-/// What a checkpoint holds besides the simulation: enough for the writers to
-/// go on as if the run had never stopped.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Bookkeeping {
-    /// Steps taken (= `state.step`; rows of `series.csv` to keep).
-    pub step: u64,
-    /// Whether a resumed run repeats an uninterrupted one bit for bit: always
-    /// now that the state keeps the Stokes solver's history
-    /// (`State::stokes_history`); `false` only in checkpoints that older
-    /// versions wrote on a signal between the regular ones (they continue
-    /// correctly, to the solver tolerance).
-    pub exact_restart: bool,
-    /// Volume outputs written up to the checkpoint.
-    pub fields: Vec<OutputEntry>,
-    /// Surface outputs written up to the checkpoint.
-    pub surface: Vec<OutputEntry>,
-    /// Stage times accumulated up to the checkpoint (`Simulation::times`, as
-    /// JSON: the library does not export the type's name).
-    pub times: serde_json::Value,
-    /// Wall-clock seconds spent up to the checkpoint (all sessions).
-    pub wall_s: f64,
-    /// Sessions (a run plus its resumes) up to this one.
-    pub sessions: u32,
-    /// An output is due but waits for the next step's flow field (the step
-    /// that reached it ended in a remesh, which leaves no velocity on the new
-    /// mesh).
-    #[serde(default)]
-    pub output_pending: bool,
-    /// Problems overcome up to the checkpoint ([`softbead::sim::Recovery`]).
-    #[serde(default)]
-    pub recoveries: Vec<softbead::sim::Recovery>,
-}
-
-#[derive(Serialize)]
-struct CheckpointRef<'a> {
-    format: &'static str,
-    version: u32,
-    progress: &'a Bookkeeping,
-    params: &'a Parameters,
-    state: &'a State,
-}
-
-/// A checkpoint as read back.
-#[derive(Deserialize)]
-pub struct Checkpoint {
-    format: String,
-    version: u32,
-    pub progress: Bookkeeping,
-    pub params: Parameters,
-    pub state: State,
-}
-
 /// Writes `DIR/checkpoint.json` atomically.
 pub fn write_checkpoint(
     dir: &Path,
@@ -577,15 +429,11 @@ pub fn write_checkpoint(
     state: &State,
 ) -> Result<(), CliError> {
     let path = dir.join(CHECKPOINT_FILE);
-    let checkpoint = CheckpointRef {
-        format: CHECKPOINT_FORMAT,
-        version: CHECKPOINT_VERSION,
-        progress,
-        params,
-        state,
-    };
     write_atomic(&path, |w| {
-        serde_json::to_writer(&mut *w, &checkpoint).map_err(io::Error::other)
+        softbead::run::write_checkpoint(&mut *w, progress, params, state).map_err(|e| match e {
+            CheckpointError::Io(e) => e,
+            e => io::Error::other(e),
+        })
     })
     .map_err(|e| io_error("write", &path, e))
 }
@@ -600,33 +448,12 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint, CliError> {
             dir.display()
         ))
     })?;
-    let checkpoint: Checkpoint =
-        serde_json::from_reader(io::BufReader::new(file)).map_err(|e| {
-            let why = if e.is_eof() {
-                "the file ends early (cut short?)".to_string()
-            } else {
-                e.to_string()
-            };
-            CliError::Input(format!("{}: not a valid checkpoint: {why}", path.display()))
-        })?;
-    if checkpoint.format != CHECKPOINT_FORMAT || checkpoint.version != CHECKPOINT_VERSION {
-        return Err(CliError::Input(format!(
-            "{}: checkpoint format {:?} version {}, this softbead reads {CHECKPOINT_FORMAT:?} \
-             version {CHECKPOINT_VERSION}",
-            path.display(),
-            checkpoint.format,
-            checkpoint.version
-        )));
-    }
-    if checkpoint.progress.step != checkpoint.state.step {
-        return Err(CliError::Input(format!(
-            "{}: inconsistent checkpoint (step {} vs state step {})",
-            path.display(),
-            checkpoint.progress.step,
-            checkpoint.state.step
-        )));
-    }
-    Ok(checkpoint)
+    softbead::run::read_checkpoint(io::BufReader::new(file)).map_err(|e| match e {
+        CheckpointError::Io(e) => {
+            CliError::Input(format!("{}: not a valid checkpoint: {e}", path.display()))
+        }
+        e => CliError::Input(format!("{}: {e}", path.display())),
+    })
 }
 
 #[cfg(test)]

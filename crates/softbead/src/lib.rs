@@ -12,6 +12,8 @@
 //! - [`sim`]: the serialisable state and one time step, with its safety checks and
 //!   recovery (`sim::safety`) and a fault-injection hook for tests (`sim::faults`);
 //! - [`io`]: VTU/PVD and CSV writers over `std::io::Write`;
+//! - [`run`]: a whole run: the time loop's driver with an observer, the
+//!   versioned checkpoint over `Read`/`Write`, the row recorded per step;
 //! - [`verification`], [`bench`]: the checks of `softbead verify` and the timed
 //!   reference problems of `softbead bench`.
 
@@ -27,5 +29,6 @@ pub mod io;
 pub mod la;
 pub mod mesh;
 pub mod physics;
+pub mod run;
 pub mod sim;
 pub mod verification;

@@ -8,7 +8,7 @@
 //! run, `W` = [`WINDOW`] steps; it draws a warning at [`WARNING_COUNT`] or more
 //! (one remesh every four steps).
 
-use crate::rundir::SeriesRow;
+use super::SeriesRow;
 
 /// Steps of the window over which the remesh rate is watched.
 pub const WINDOW: usize = 50;

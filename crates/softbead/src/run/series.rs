@@ -1,0 +1,93 @@
+//! The row of `series.csv` that a run records after every step.
+
+/// The columns of `series.csv`, in order. Lengths in R, angles in degrees,
+/// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
+/// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
+/// `remeshes` is the running count; `min_eig_c` the smallest eigenvalue of
+/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid).
+pub const SERIES_COLUMNS: [&str; 17] = [
+    "step",
+    "strain",
+    "D",
+    "theta_deg",
+    "L",
+    "B",
+    "W",
+    "x_c",
+    "y_c",
+    "z_c",
+    "volume",
+    "y_c_over_H",
+    "min_eig_b",
+    "stokes_iterations",
+    "stokes_residual",
+    "remeshes",
+    "min_eig_c",
+];
+
+/// One row of `series.csv`, as the run keeps it in memory (for the steady
+/// test and the plots).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeriesRow {
+    pub step: u64,
+    pub strain: f64,
+    pub deformation: f64,
+    pub theta_deg: f64,
+    pub length: f64,
+    pub breadth: f64,
+    pub width: f64,
+    pub centroid: [f64; 3],
+    pub volume_ratio: f64,
+    pub y_c_over_h: f64,
+    pub min_eig_b: f64,
+    pub stokes_iterations: u64,
+    pub stokes_residual: f64,
+    pub remeshes: u64,
+    /// Smallest eigenvalue of the liquid's conformation C (1 for a Newtonian liquid).
+    pub min_eig_c: f64,
+}
+
+impl SeriesRow {
+    /// The values in [`SERIES_COLUMNS`] order.
+    pub fn values(&self) -> [f64; 17] {
+        [
+            self.step as f64,
+            self.strain,
+            self.deformation,
+            self.theta_deg,
+            self.length,
+            self.breadth,
+            self.width,
+            self.centroid[0],
+            self.centroid[1],
+            self.centroid[2],
+            self.volume_ratio,
+            self.y_c_over_h,
+            self.min_eig_b,
+            self.stokes_iterations as f64,
+            self.stokes_residual,
+            self.remeshes as f64,
+            self.min_eig_c,
+        ]
+    }
+
+    pub fn from_values(v: &[f64]) -> Self {
+        SeriesRow {
+            step: v[0] as u64,
+            strain: v[1],
+            deformation: v[2],
+            theta_deg: v[3],
+            length: v[4],
+            breadth: v[5],
+            width: v[6],
+            centroid: [v[7], v[8], v[9]],
+            volume_ratio: v[10],
+            y_c_over_h: v[11],
+            min_eig_b: v[12],
+            stokes_iterations: v[13] as u64,
+            stokes_residual: v[14],
+            remeshes: v[15] as u64,
+            min_eig_c: v[16],
+        }
+    }
+}
