@@ -5,10 +5,6 @@
 //! (after writing its checkpoint).
 
 mod bench;
-// Parts of the config layer (the key reference, some accessors) are for
-// `sweep` and the docs, not yet called here.
-#[allow(dead_code, unused_imports)]
-mod config;
 mod memory;
 mod plot_cmd;
 mod plots;
@@ -22,6 +18,8 @@ mod sweep;
 mod verify;
 
 use clap::{Parser, Subcommand};
+// The config layer is the crate's library target (for its tests too).
+use softbead_cli::config;
 use std::process::ExitCode;
 
 #[derive(Parser)]

@@ -1,9 +1,7 @@
 //! Bad config inputs: each must be refused with a message that names where
 //! the value came from, the key and what is allowed.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../src/config/mod.rs"]
-mod config;
+use softbead_cli::config;
 
 use config::{resolve, resolve_bytes, IssueKind};
 

@@ -13,9 +13,7 @@
 //! next to this file (kept in the repository) and replayed first on every
 //! later run.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../src/config/mod.rs"]
-mod config;
+use softbead_cli::config;
 
 use config::registry::{KEYS, SECTIONS};
 use config::{resolve, resolve_bytes, Config, ConfigError};

@@ -1,8 +1,6 @@
 //! `--set section.key=value`: value parsing, precedence and messages.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../src/config/mod.rs"]
-mod config;
+use softbead_cli::config;
 
 use config::{parse_override_value, resolve, Config, IssueKind, MatrixModel, StokesMethod};
 use toml::Value;

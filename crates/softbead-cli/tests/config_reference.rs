@@ -1,9 +1,7 @@
 //! docs/CONFIG.md is generated from the config registry and must not drift:
 //! regenerate it with `UPDATE_DOCS=1 cargo test --release -p softbead-cli --test config_reference`.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../src/config/mod.rs"]
-mod config;
+use softbead_cli::config;
 
 #[test]
 fn docs_config_md_is_current() {

@@ -2,9 +2,7 @@
 //! saved `config.toml` agree with each other, and the saved file reads back
 //! to the same `Config`.
 
-#[allow(dead_code, unused_imports)]
-#[path = "../src/config/mod.rs"]
-mod config;
+use softbead_cli::config;
 
 use config::registry::{
     interval_notation, Bound, DefaultValue, Kind, KEYS, MATRIX_MODELS, MODEL_RULES, SECTIONS,
