@@ -5,6 +5,7 @@
 //! (after writing its checkpoint).
 
 mod bench;
+mod logger;
 mod memory;
 mod plot_cmd;
 mod plots;
@@ -60,6 +61,7 @@ pub enum CliError {
 }
 
 fn main() -> ExitCode {
+    logger::install();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

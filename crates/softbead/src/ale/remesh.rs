@@ -282,7 +282,7 @@ fn volume_mesh(
         &surface_edges,
     );
     if super::trace_remesh() {
-        eprintln!("remesh trace: edge removal {report:?}");
+        log::info!("remesh trace: edge removal {report:?}");
     }
     let changed = |reason: String| no_hint(RemeshError::SurfaceChanged { reason });
     let np = surface.num_points();
@@ -339,7 +339,7 @@ fn volume_mesh(
             for c in [h.worst_cell, h.worst_curved_cell].into_iter().flatten() {
                 let points = mesh.linear.cell_points(c);
                 let on_surface = mesh.linear.cells[c].iter().filter(|&&v| (v as usize) < np);
-                eprintln!(
+                log::info!(
                     "remesh trace: refused mesh: {e}; cell {c} ({:?}, {} surface vertices, \
                      radius ratio {:.4}) at {points:?}",
                     mesh.linear.cell_subdomain[c],

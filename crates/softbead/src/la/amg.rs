@@ -1380,7 +1380,7 @@ mod tests {
             let s = amg.stats();
             assert!(s.operator_complexity < 1.8, "{s}");
             its.push(pcg_iterations(&a, &amg, 1e-8));
-            eprintln!("n = {n}³: {} iterations\n{s}", its.last().unwrap());
+            println!("n = {n}³: {} iterations\n{s}", its.last().unwrap());
         }
         assert!(its.iter().all(|&k| k <= 15), "{its:?}");
         assert!(its[2] <= its[0] + 4, "{its:?}");
@@ -1399,13 +1399,13 @@ mod tests {
             let amg = Amg::from_matrix(&a, &AmgParams::default());
             its.push(pcg_iterations(&a, &amg, 1e-8));
         }
-        eprintln!("P1 16, 32; P2 8, 16: {its:?}");
+        println!("P1 16, 32; P2 8, 16: {its:?}");
         assert!(its.iter().all(|&k| k <= 15), "{its:?}");
         // Viscosity ratio 1000 inside a ball, P2.
         let a = KuhnGrid { n: 16 }.p2_laplacian(sphere_jump(1000.0, 0.3));
         let amg = Amg::from_matrix(&a, &AmgParams::default());
         let k = pcg_iterations(&a, &amg, 1e-8);
-        eprintln!("P2 16, jump 1000: {k}");
+        println!("P2 16, jump 1000: {k}");
         assert!(k <= 20, "{k}");
     }
 
@@ -1424,7 +1424,7 @@ mod tests {
         assert_eq!(s.levels[1].rows, g.num_p1());
         assert!(amg.num_levels() >= 3, "{s}");
         let k = pcg_iterations(&a, &amg, 1e-8);
-        eprintln!("p-multigrid P2 16, jump 100: {k}\n{s}");
+        println!("p-multigrid P2 16, jump 100: {k}\n{s}");
         assert!(k <= 15, "{k}");
     }
 
@@ -1444,7 +1444,7 @@ mod tests {
         let k = pcg_iterations(&a, &amg, 1e-8);
         let sa = Amg::from_matrix(&a, &AmgParams::default());
         let k_sa = pcg_iterations(&a, &sa, 1e-8);
-        eprintln!("identity Dirichlet rows: p-multigrid {k}, aggregation only {k_sa}");
+        println!("identity Dirichlet rows: p-multigrid {k}, aggregation only {k_sa}");
         assert!(k <= 15 && k_sa <= 18, "{k} {k_sa}");
         // Eliminated boundary: the helper reproduces the grid's own interpolation.
         let ae = g.p2_laplacian(|_| 1.0);
@@ -1513,7 +1513,7 @@ mod tests {
         assert!(amg.num_levels() >= 2);
         assert_eq!(amg.stats().levels[1].rows % 6, 0);
         let k = pcg_iterations(&a, &amg, 1e-8);
-        eprintln!("rigid-body modes: {k}\n{}", amg.stats());
+        println!("rigid-body modes: {k}\n{}", amg.stats());
         assert!(k <= 25, "{k}\n{}", amg.stats());
     }
 
@@ -1547,7 +1547,7 @@ mod tests {
         let it = pcg_iterations(a, &amg, 1e-8);
         let s = amg.stats();
         let rows: Vec<usize> = s.levels.iter().map(|l| l.rows).collect();
-        eprintln!(
+        println!(
             "{name:12} its {it:3} setup {ts:.3}s solve {:.3}s op {:.3} grid {:.3} rows {rows:?}",
             t.elapsed().as_secs_f64(),
             s.operator_complexity,
@@ -1559,7 +1559,7 @@ mod tests {
     #[ignore = "parameter study; prints iteration counts"]
     fn tune_parameters() {
         let (a, what) = tune_matrix();
-        eprintln!("{what}: {} rows, {} nnz", a.nrows(), a.nnz());
+        println!("{what}: {} rows, {} nnz", a.nrows(), a.nnz());
         type Variant = (&'static str, fn(&mut AmgParams));
         let variants: Vec<Variant> = vec![
             ("default", |_| {}),
@@ -1601,7 +1601,7 @@ mod tests {
         let a = KuhnGrid { n }.p2_laplacian(|_| 1.0);
         let params = AmgParams::default();
         let time = |what: &str, t: Instant| {
-            eprintln!("{what:28} {:7.1} ms", 1e3 * t.elapsed().as_secs_f64())
+            println!("{what:28} {:7.1} ms", 1e3 * t.elapsed().as_secs_f64())
         };
         for _ in 0..2 {
             let t = Instant::now();
@@ -1630,7 +1630,7 @@ mod tests {
             let t = Instant::now();
             let ac = r.matmul(&ap);
             time("R (A P)", t);
-            eprintln!(
+            println!(
                 "rho {rho:.3}, P nnz {}, AP nnz {}, Ac {} rows {} nnz",
                 p.nnz(),
                 ap.nnz(),
@@ -1649,7 +1649,7 @@ mod tests {
             let amg = Amg::from_matrix(&a, &AmgParams::default());
             its.push(pcg_iterations(&a, &amg, 1e-8));
         }
-        eprintln!("7-point 40³, jump 1 and 1000: {its:?}");
+        println!("7-point 40³, jump 1 and 1000: {its:?}");
         assert!(its[1] <= 20 && its[1] <= its[0] + 6, "{its:?}");
     }
 

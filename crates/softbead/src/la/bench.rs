@@ -145,13 +145,13 @@ fn laplace_1m() {
     let n: usize = env("LAPLACE_N", 100);
     let t = Instant::now();
     let a = laplace_7pt(n, |_| 1.0);
-    eprintln!(
+    println!(
         "7-point Laplacian {n}³ = {} unknowns, assembled in {:.2} s",
         a.nrows(),
         t.elapsed().as_secs_f64()
     );
     let amg = Amg::from_matrix(&a, &amg_params_from_env());
-    eprintln!("{}", amg.stats());
+    println!("{}", amg.stats());
     let mut b = vec![0.0; a.nrows()];
     vo::fill_pseudo_random(&mut b, 1);
     let mut x = vec![0.0; a.nrows()];
@@ -169,7 +169,7 @@ fn laplace_1m() {
     )
     .unwrap();
     let ts = t.elapsed().as_secs_f64();
-    eprintln!(
+    println!(
         "CG+AMG: {} iterations, {ts:.2} s ({:.1} ms/iteration), ‖r‖/‖b‖ = {:.2e}, peak RSS {:.0} MB",
         st.iterations,
         1e3 * ts / st.iterations as f64,
@@ -180,7 +180,7 @@ fn laplace_1m() {
     for _ in 0..10 {
         amg.apply_into(&b, &mut x);
     }
-    eprintln!("V-cycle: {:.1} ms", 100.0 * t.elapsed().as_secs_f64());
+    println!("V-cycle: {:.1} ms", 100.0 * t.elapsed().as_secs_f64());
 }
 
 #[test]
@@ -209,7 +209,7 @@ fn stokes() {
     };
     let (k, rhs, lap, mp) = grid.stokes(mu, sym);
     let nu = 3 * grid.num_p2();
-    eprintln!(
+    println!(
         "Stokes P2–P1 {n}³ cubes: {} dofs ({} velocity), nnz(K) = {}, μ jump {jump}, {} form; assembled in {:.2} s",
         k.nrows(),
         nu,
@@ -232,7 +232,7 @@ fn stokes() {
     };
     let mp_inv = ChebyshevJacobi::new(&mp, mp_degree, 0.5, 2.5);
     let setup = t_setup.elapsed().as_secs_f64();
-    eprintln!("{}", amg.stats());
+    println!("{}", amg.stats());
     let velocity_scalar = amg.interleaved(3);
     // STOKES_VAMG = 3 or 6: AMG on the vector block itself, with the 3
     // translations or the 6 rigid-body modes as near null space.
@@ -265,7 +265,7 @@ fn stokes() {
             vectors: modes,
         };
         let v = Amg::with_near_nullspace(&a_block, &amg_params_from_env(), &ns);
-        eprintln!(
+        println!(
             "vector AMG ({vamg} modes) in {:.2} s\n{}",
             t.elapsed().as_secs_f64(),
             v.stats()
@@ -351,7 +351,7 @@ fn stokes() {
             max_iter: 3000,
         };
         let st = cg(&a_block, velocity_op, &rhs[..nu], &mut xv, &c, None);
-        eprintln!("velocity block CG: {:?}", st.map(|s| s.iterations));
+        println!("velocity block CG: {:?}", st.map(|s| s.iterations));
     }
     let remove_mean_pressure = |v: &mut [f64]| {
         let p = &mut v[nu..];
@@ -379,7 +379,7 @@ fn stokes() {
     let cpu2 = cpu_seconds();
     let st = st.unwrap_or_else(|e| panic!("{e}"));
     let per = |s: f64| 1e3 * s / st.iterations as f64;
-    eprintln!(
+    println!(
         "MINRES: {} iterations, ‖r‖/‖b‖ = {:.2e}; setup {setup:.2} s, solve {solve:.2} s, total {:.2} s; \
          per iteration: K {:.1} ms, preconditioner {:.1} ms, rest {:.1} ms; peak RSS {:.0} MB",
         st.iterations,
@@ -390,7 +390,7 @@ fn stokes() {
         per(solve - tk.seconds() - tp.seconds()),
         peak_rss_mb()
     );
-    eprintln!(
+    println!(
         "CPU time (both threads): setup {:.2} s, solve {:.2} s",
         cpu1 - cpu0,
         cpu2 - cpu1
@@ -419,7 +419,7 @@ fn spmv_throughput() {
         a.mul_vec_into(&x[..rows], &mut y[..rows]);
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
-    eprintln!(
+    println!(
         "P2 {n}: {rows} rows, {} nnz; CsrMatrix::mul_vec_into {:.2} ms ({:.1} GB/s matrix), cpu {:.2} ms",
         a.nnz(),
         1e3 * s,
@@ -432,7 +432,7 @@ fn spmv_throughput() {
         super::kernels::spmv::<1, CsrMatrix>(&a, &x[..rows], &mut y[..rows]);
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
-    eprintln!(
+    println!(
         "kernels::spmv::<1> {:.2} ms ({:.1} GB/s), cpu {:.2} ms",
         1e3 * s,
         gb(mbytes, s),
@@ -444,7 +444,7 @@ fn spmv_throughput() {
         super::kernels::spmv::<3, CsrMatrix>(&a, &x, &mut y);
     }
     let s = t.elapsed().as_secs_f64() / reps as f64;
-    eprintln!(
+    println!(
         "kernels::spmv::<3> {:.2} ms ({:.1} GB/s matrix), cpu {:.2} ms",
         1e3 * s,
         gb(mbytes, s),
@@ -458,7 +458,7 @@ fn amg_setup_p2() {
     let n: usize = env("SETUP_N", 39);
     let g = KuhnGrid { n };
     let a = g.p2_laplacian(sphere_jump(env("SETUP_JUMP", 1.0), 0.3));
-    eprintln!(
+    println!(
         "P2 Laplacian {n}³ cubes: {} rows, {} nnz",
         a.nrows(),
         a.nnz()
@@ -476,7 +476,7 @@ fn amg_setup_p2() {
         } else {
             Amg::from_matrix(&a, &params)
         };
-        eprintln!("{}\ncpu {:.2} s", amg.stats(), cpu_seconds() - c0);
+        println!("{}\ncpu {:.2} s", amg.stats(), cpu_seconds() - c0);
         let mut b = vec![0.0; 3 * a.nrows()];
         vo::fill_pseudo_random(&mut b, 1);
         let mut x = vec![0.0; 3 * a.nrows()];
@@ -487,7 +487,7 @@ fn amg_setup_p2() {
         for _ in 0..10 {
             v.apply_into(&b, &mut x);
         }
-        eprintln!(
+        println!(
             "V-cycle (3 components): {:.1} ms, cpu {:.1} ms",
             100.0 * t.elapsed().as_secs_f64(),
             100.0 * (cpu_seconds() - c0)

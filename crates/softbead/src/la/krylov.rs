@@ -1021,7 +1021,7 @@ mod tests {
             Some(&remove_mean_pressure),
         )
         .unwrap();
-        eprintln!("Stokes 8³: {} MINRES iterations", st.iterations);
+        println!("Stokes 8³: {} MINRES iterations", st.iterations);
         // Measured 103; the count stays near 110 up to 1.4M unknowns (la::bench).
         assert!(st.iterations <= 120, "{}", st.iterations);
         let mut r = vec![0.0; k.nrows()];

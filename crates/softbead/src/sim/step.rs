@@ -511,7 +511,7 @@ impl Simulation {
         match self.advance(dt, may_refactor) {
             Err(SimulationError::MeshWouldFold { what }) => {
                 if crate::ale::trace_remesh() {
-                    eprintln!(
+                    log::info!(
                         "remesh trace: step {}: remesh before the step: its motion would \
                          leave {what}",
                         self.state.step
@@ -848,7 +848,7 @@ impl Simulation {
             return Ok(false);
         }
         if crate::ale::trace_remesh() {
-            eprintln!(
+            log::info!(
                 "remesh trace: step {}: cells {cells:?} (triggers: radius ratio \
                  {ratio_trigger:.4}, det J ratio {det_j_trigger:.4}), surface {surface:?}",
                 self.state.step
@@ -862,7 +862,7 @@ impl Simulation {
             // triangulation).
             Err(SimulationError::Remesh(e)) if e.is_retryable() => {
                 if crate::ale::trace_remesh() {
-                    eprintln!(
+                    log::info!(
                         "remesh trace: step {}: remesh deferred ({e}); the current mesh is \
                          still above the floor",
                         self.state.step
@@ -914,7 +914,7 @@ impl Simulation {
                 Ok(r) => {
                     let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
                     if crate::ale::trace_remesh() && det_j < good_det_j {
-                        eprintln!(
+                        log::info!(
                             "remesh trace: attempt {attempt} ({volume_algorithm:?}) starts at det J ratio {det_j:.3}"
                         );
                     }
@@ -1224,7 +1224,7 @@ fn trace_fold(
     let mid = |a: Point, b: Point| -> Point { std::array::from_fn(|i| 0.5 * (a[i] + b[i])) };
     let centre = mid(mid(before[0], before[1]), mid(before[2], before[3]));
     let det_j = samples.relative_det_j(&before);
-    eprintln!(
+    log::info!(
         "fold trace: cell {c} at {centre:.3?}, radius ratio {:.3}, det J ratio {det_j:.3} -> {:.3}, {} surface vertices",
         crate::mesh::quality::cell_quality(mesh.linear.cell_points(c)).radius_ratio,
         samples.relative_det_j(&after),
@@ -1250,7 +1250,7 @@ fn trace_fold(
         } else {
             String::new()
         };
-        eprintln!(
+        log::info!(
             "  node {k}{}: moves {:.4}, det J ratio {change:+.3}{edge}",
             if on_surface(nodes[k]) {
                 " (surface)"
