@@ -5,15 +5,11 @@
 //! (after writing its checkpoint).
 
 mod bench;
-// Parts of the config layer (the key reference, some accessors) are for
-// `sweep` and the docs, not yet called here.
-#[allow(dead_code, unused_imports)]
-mod config;
+mod logger;
 mod memory;
 mod plot_cmd;
 mod plots;
 mod progress;
-mod remesh_rate;
 mod resources;
 mod run;
 mod rundir;
@@ -23,6 +19,8 @@ mod sweep;
 mod verify;
 
 use clap::{Parser, Subcommand};
+// The config layer is the crate's library target (for its tests too).
+use softbead_cli::config;
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -63,6 +61,7 @@ pub enum CliError {
 }
 
 fn main() -> ExitCode {
+    logger::install();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
