@@ -229,7 +229,13 @@ fn resuming_a_run_complete_at_its_checkpoint_keeps_its_outputs() {
 fn an_output_due_at_a_remesh_still_has_the_velocity() {
     let dir = scratch("remesh-output");
     let probe = dir.join("probe");
-    expect_code(&run_tiny(&probe, &["--set", "run.strain=1.0"]), 0);
+    // The unsymmetric mesh: the tiny case's point-symmetric one does not remesh
+    // this early.
+    let unsymmetric = "mesh.point_symmetric=false";
+    expect_code(
+        &run_tiny(&probe, &["--set", "run.strain=1.0", "--set", unsymmetric]),
+        0,
+    );
     let (header, rows) = series_rows(&probe);
     let col = header.iter().position(|h| h == "remeshes").unwrap();
     let remesh_step = rows
@@ -240,7 +246,13 @@ fn an_output_due_at_a_remesh_still_has_the_velocity() {
     let out = dir.join("run");
     let every = format!("run.output_every={}", remesh_step as f64 * 0.02);
     let end = format!("run.strain={}", (remesh_step + 3) as f64 * 0.02);
-    expect_code(&run_tiny(&out, &["--set", &every, "--set", &end]), 0);
+    expect_code(
+        &run_tiny(
+            &out,
+            &["--set", &every, "--set", &end, "--set", unsymmetric],
+        ),
+        0,
+    );
     let vtu =
         softbead::io::vtu_read::VtuFile::parse(&read(&out.join("fields/fields_0000.vtu"))).unwrap();
     let time = vtu.time().unwrap();
