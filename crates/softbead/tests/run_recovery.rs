@@ -5,8 +5,8 @@
 //! Faults are injected with [`softbead::sim::faults`]; the plan is
 //! process-wide, so this file holds one test.
 
-use softbead::analysis::steady::SteadyTest;
-use softbead::mesh::mesher::MeshSizes;
+mod common;
+
 use softbead::run::{
     read_checkpoint, write_checkpoint, Bookkeeping, Observer, OutputEntry, Run, RunError,
     RunSettings, SeriesRow, Status,
@@ -16,25 +16,11 @@ use std::convert::Infallible;
 use std::time::Instant;
 
 fn params() -> Parameters {
-    Parameters {
-        mesh: MeshSizes {
-            at_particle: 0.5,
-            far: 1.5,
-            grading_distance: 2.0,
-        },
-        ..Parameters::default()
-    }
+    common::tiny_case()
 }
 
 fn settings(total_steps: u64) -> RunSettings {
-    RunSettings {
-        total_steps,
-        output_every: 1.0,
-        checkpoint_every: 2,
-        stop_when_steady: false,
-        steady_test: SteadyTest::default(),
-        policy: SafetyPolicy::default(),
-    }
+    common::run_settings(total_steps, 1.0)
 }
 
 #[derive(Default)]

@@ -2,35 +2,21 @@
 //! checkpoint bit for bit, and a checkpoint of another format version is
 //! refused by name. A tiny coarse case, written to memory (no files).
 
-use softbead::analysis::steady::SteadyTest;
-use softbead::mesh::mesher::MeshSizes;
+mod common;
+
 use softbead::run::{
     read_checkpoint, write_checkpoint, Bookkeeping, CheckpointError, Observer, OutputEntry, Run,
     RunSettings, SeriesRow, Status, CHECKPOINT_VERSION,
 };
-use softbead::sim::{Parameters, SafetyPolicy, Simulation};
+use softbead::sim::{Parameters, Simulation};
 use std::time::Instant;
 
 fn params() -> Parameters {
-    Parameters {
-        mesh: MeshSizes {
-            at_particle: 0.5,
-            far: 1.5,
-            grading_distance: 2.0,
-        },
-        ..Parameters::default()
-    }
+    common::tiny_case()
 }
 
 fn settings(total_steps: u64) -> RunSettings {
-    RunSettings {
-        total_steps,
-        output_every: 0.08,
-        checkpoint_every: 2,
-        stop_when_steady: false,
-        steady_test: SteadyTest::default(),
-        policy: SafetyPolicy::default(),
-    }
+    common::run_settings(total_steps, 0.08)
 }
 
 /// Keeps everything in memory: the rows, the checkpoints (as written) and
