@@ -311,7 +311,11 @@ fn surface_msh(particle: &SurfaceMesh, images: &[Point]) -> String {
 /// particle within `grading_distance` of the box: those copies must refine the
 /// periodic faces too, or a face's triangulation, copied from its partner, would
 /// ignore a particle close to it.
-fn periodic_images(domain: &BoxDomain, particle: &SurfaceMesh, sizes: &MeshSizes) -> Vec<Point> {
+pub(super) fn periodic_images(
+    domain: &BoxDomain,
+    particle: &SurfaceMesh,
+    sizes: &MeshSizes,
+) -> Vec<Point> {
     let (lo, hi) = (domain.min(), domain.max());
     let mut pmin = [f64::INFINITY; 3];
     let mut pmax = [f64::NEG_INFINITY; 3];

@@ -35,11 +35,12 @@
 //! unsymmetric mesher.
 
 use super::gmsh::{
-    read_cells, Gmsh, Msh, WorkDir, INNER_LAYER_SIZE, MATRIX_VOLUME, PARTICLE_VOLUME,
+    periodic_images, read_cells, Gmsh, Msh, WorkDir, INNER_LAYER_SIZE, MATRIX_VOLUME,
+    PARTICLE_VOLUME,
 };
 use super::mesher::{check_particle_in_box, verify_mesh, MeshError, MeshSizes};
 use super::surface::SurfaceMesh;
-use super::{BoxDomain, Point, Subdomain, TetMesh};
+use super::{BoxDomain, FaceTag, Point, TetMesh};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -59,7 +60,8 @@ impl Gmsh {
         let probe = SurfaceMesh::sphere(centre, radius, sizes.at_particle)?;
         check_particle_in_box(domain, &probe, sizes)?;
         let dir = WorkDir::new(self.keep_files.as_deref())?;
-        let script = symmetric_geo_script(domain, radius, sizes);
+        let images = periodic_images(domain, &probe, sizes);
+        let script = symmetric_geo_script(domain, radius, sizes, &images);
         let script = format!("{script}Mesh.RandomSeed = {};\n", self.random_seed);
         let (msh, output_path) = self.run_script(dir.path(), &script)?;
         drop(dir);
@@ -152,7 +154,14 @@ impl GeoScript {
 /// `Y`/`y` `(0, ±R, 0)`, `Z`/`z` `(0, 0, ±R)`, `X` `(R, 0, 0)`; box points
 /// `[ab][lu0][mp]` (x = 0 or Lx/2; the lower wall, the upper wall or y = 0;
 /// z = −Lz/2 or +Lz/2) and `b00` `(Lx/2, 0, 0)`.
-fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> String {
+/// `images` are the periodic shifts of the sphere that grade the mesh too
+/// ([`periodic_images`]).
+fn symmetric_geo_script(
+    domain: &BoxDomain,
+    radius: f64,
+    sizes: &MeshSizes,
+    images: &[Point],
+) -> String {
     let (hx, hh, hz, r) = (
         0.5 * domain.length_x,
         0.5 * domain.height,
@@ -204,26 +213,22 @@ fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> S
     ] {
         g.curve(a, b, false);
     }
-    for x in ["a", "b"] {
-        // Names are 'static: pick them from a table rather than formatting.
-        let n = |s: &str| -> &'static str {
-            [
-                "alm", "a0m", "aum", "alp", "a0p", "aup", "blm", "b0m", "bum", "blp", "b0p", "bup",
-            ]
-            .into_iter()
-            .find(|k| k[..1] == *x && k[1..] == *s)
-            .expect("a box point")
-        };
-        for (a, b) in [
-            ("lm", "0m"),
-            ("0m", "um"),
-            ("lp", "0p"),
-            ("0p", "up"),
-            ("lm", "lp"),
-            ("um", "up"),
-        ] {
-            g.curve(n(a), n(b), false);
-        }
+    // The edges of the faces x = 0 and x = Lx/2 (split at y = 0 on z = ±Lz/2).
+    for (a, b) in [
+        ("alm", "a0m"),
+        ("a0m", "aum"),
+        ("alp", "a0p"),
+        ("a0p", "aup"),
+        ("alm", "alp"),
+        ("aum", "aup"),
+        ("blm", "b0m"),
+        ("b0m", "bum"),
+        ("blp", "b0p"),
+        ("b0p", "bup"),
+        ("blm", "blp"),
+        ("bum", "bup"),
+    ] {
+        g.curve(a, b, false);
     }
     for (a, b) in [
         ("alm", "blm"),
@@ -281,12 +286,12 @@ fn symmetric_geo_script(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> S
         "Periodic Surface {{{z_hi}}} = {{{z_lo}}} Translate {{0, 0, {:e}}};",
         domain.length_z
     );
-    size_field(w, domain, radius, sizes);
+    size_field(w, radius, sizes, images);
     g.text
 }
 
 /// The size field and meshing options (module docs).
-fn size_field(w: &mut String, domain: &BoxDomain, radius: f64, sizes: &MeshSizes) {
+fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) {
     let r = radius;
     let factor = super::gmsh::SIZE_FACTOR;
     let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
@@ -304,7 +309,7 @@ fn size_field(w: &mut String, domain: &BoxDomain, radius: f64, sizes: &MeshSizes
         distance([0.0, 0.0])
     );
     let mut outside = Vec::new();
-    for shift in sphere_images(domain, radius, sizes) {
+    for shift in std::iter::once([0.0; 2]).chain(images.iter().map(|s| [s[0], s[2]])) {
         let f = 10 + outside.len();
         let _ = writeln!(w, "Field[{f}] = MathEval;");
         let _ = writeln!(
@@ -337,36 +342,6 @@ fn size_field(w: &mut String, domain: &BoxDomain, radius: f64, sizes: &MeshSizes
     let _ = writeln!(w, "Mesh.Algorithm3D = 1; // Delaunay");
     let _ = writeln!(w, "Mesh.Optimize = 1;");
     let _ = writeln!(w, "Mesh.MeshSizeFactor = {factor:e};");
-}
-
-/// The sphere itself (shift `(0, 0)`) and the periodic images `(i Lx, k Lz)` within
-/// `grading_distance` of the box, as (x, z) shifts relative to the centre.
-fn sphere_images(domain: &BoxDomain, radius: f64, sizes: &MeshSizes) -> Vec<[f64; 2]> {
-    let mut shifts = vec![[0.0, 0.0]];
-    for i in -1i32..=1 {
-        for k in -1i32..=1 {
-            if i == 0 && k == 0 {
-                continue;
-            }
-            let gap_x = if i == 0 {
-                0.0
-            } else {
-                0.5 * domain.length_x - radius
-            };
-            let gap_z = if k == 0 {
-                0.0
-            } else {
-                0.5 * domain.length_z - radius
-            };
-            if gap_x.max(gap_z) < sizes.grading_distance {
-                shifts.push([
-                    f64::from(i) * domain.length_x,
-                    f64::from(k) * domain.length_z,
-                ]);
-            }
-        }
-    }
-    shifts
 }
 
 /// Points on a plane, found again by their two in-plane coordinates.
@@ -498,13 +473,27 @@ fn assemble_symmetric(domain: &BoxDomain, msh: &Msh) -> Result<(TetMesh, Surface
         cells.push(cells[k].map(|v| image[v as usize]));
         subdomains.push(subdomains[k]);
     }
-    let surface_faces = interface_faces(&points, &cells, &subdomains)?;
-    // Particle surface points first, in order of appearance.
-    let mut order = vec![u32::MAX; points.len()];
-    let mut vertices: Vec<Point> = Vec::with_capacity(points.len());
+    let centre = [domain.centre_xz[0], 0.0, domain.centre_xz[1]];
+    let points: Vec<Point> = points
+        .into_iter()
+        .map(|p| [p[0] + centre[0], p[1], p[2] + centre[2]])
+        .collect();
+    let whole = TetMesh::new(*domain, points, cells, subdomains);
+    // Particle surface points first, in order of appearance on its faces.
+    let surface_faces: Vec<[u32; 3]> = whole
+        .tagged_faces()
+        .into_iter()
+        .filter(|f| f.tag == FaceTag::Interface)
+        .map(|f| f.vertices)
+        .collect();
+    if surface_faces.is_empty() {
+        return Err("no face separates the particle from the liquid".into());
+    }
+    let mut order = vec![u32::MAX; whole.num_vertices()];
+    let mut vertices: Vec<Point> = Vec::with_capacity(whole.num_vertices());
     let mut renumber = |v: u32, vertices: &mut Vec<Point>| -> u32 {
         if order[v as usize] == u32::MAX {
-            vertices.push(points[v as usize]);
+            vertices.push(whole.vertices[v as usize]);
             order[v as usize] = (vertices.len() - 1) as u32;
         }
         order[v as usize]
@@ -514,77 +503,20 @@ fn assemble_symmetric(domain: &BoxDomain, msh: &Msh) -> Result<(TetMesh, Surface
         .map(|f| f.map(|v| renumber(v, &mut vertices)))
         .collect();
     let num_surface = vertices.len();
-    for v in 0..points.len() as u32 {
+    for v in 0..whole.num_vertices() as u32 {
         renumber(v, &mut vertices);
     }
-    let centre = [domain.centre_xz[0], 0.0, domain.centre_xz[1]];
-    let shift = |p: Point| [p[0] + centre[0], p[1], p[2] + centre[2]];
-    let vertices: Vec<Point> = vertices.into_iter().map(shift).collect();
-    let cells: Vec<[u32; 4]> = cells.iter().map(|c| c.map(|v| order[v as usize])).collect();
+    let cells: Vec<[u32; 4]> = whole
+        .cells
+        .iter()
+        .map(|c| c.map(|v| order[v as usize]))
+        .collect();
     let surface = SurfaceMesh {
         points: vertices[..num_surface].to_vec(),
         triangles,
     };
-    Ok((TetMesh::new(*domain, vertices, cells, subdomains), surface))
-}
-
-/// The faces between particle and matrix cells, oriented out of the particle.
-fn interface_faces(
-    points: &[Point],
-    cells: &[[u32; 4]],
-    subdomains: &[Subdomain],
-) -> Result<Vec<[u32; 3]>, String> {
-    let mut owner: HashMap<[u32; 3], (usize, usize)> = HashMap::new();
-    let mut faces = Vec::new();
-    for (c, cell) in cells.iter().enumerate() {
-        for opposite in 0..4 {
-            let mut face = [0u32; 3];
-            let mut m = 0;
-            for (i, &v) in cell.iter().enumerate() {
-                if i != opposite {
-                    face[m] = v;
-                    m += 1;
-                }
-            }
-            let mut key = face;
-            key.sort_unstable();
-            match owner.remove(&key) {
-                None => {
-                    owner.insert(key, (c, opposite));
-                }
-                Some((other, other_opposite)) => {
-                    if subdomains[c] == subdomains[other] {
-                        continue;
-                    }
-                    let (pc, po) = if subdomains[c] == Subdomain::Particle {
-                        (c, opposite)
-                    } else {
-                        (other, other_opposite)
-                    };
-                    let cell = cells[pc];
-                    let mut f: Vec<u32> = (0..4).filter(|&i| i != po).map(|i| cell[i]).collect();
-                    let [a, b, d] = [f[0], f[1], f[2]].map(|v| points[v as usize]);
-                    let apex = points[cell[po] as usize];
-                    let u = super::sub(b, a);
-                    let v = super::sub(d, a);
-                    let normal = [
-                        u[1] * v[2] - u[2] * v[1],
-                        u[2] * v[0] - u[0] * v[2],
-                        u[0] * v[1] - u[1] * v[0],
-                    ];
-                    let out = super::sub(a, apex);
-                    if normal[0] * out[0] + normal[1] * out[1] + normal[2] * out[2] < 0.0 {
-                        f.swap(1, 2);
-                    }
-                    faces.push([f[0], f[1], f[2]]);
-                }
-            }
-        }
-    }
-    if faces.is_empty() {
-        return Err("no face separates the particle from the liquid".into());
-    }
-    Ok(faces)
+    let mesh = TetMesh::new(*domain, vertices, cells, whole.cell_subdomain);
+    Ok((mesh, surface))
 }
 
 #[cfg(test)]
@@ -592,6 +524,7 @@ mod tests {
     use super::*;
     use crate::mesh::periodic::PeriodicMap;
     use crate::mesh::quality::quality_report;
+    use crate::mesh::Subdomain;
 
     fn symmetric_mesh(domain: &BoxDomain, sizes: &MeshSizes) -> (TetMesh, SurfaceMesh) {
         Gmsh::default()
@@ -670,7 +603,8 @@ mod tests {
             grading_distance: 2.0,
         };
         let domain = BoxDomain::new(4.0, 4.0, 5.0);
-        assert_eq!(sphere_images(&domain, 1.0, &sizes).len(), 9);
+        let sphere = SurfaceMesh::sphere([0.0; 3], 1.0, sizes.at_particle).unwrap();
+        assert_eq!(periodic_images(&domain, &sphere, &sizes).len(), 8);
         let (mesh, _) = symmetric_mesh(&domain, &sizes);
         assert_point_symmetric(&mesh, [0.0; 3]);
         PeriodicMap::new(&mesh).unwrap();
