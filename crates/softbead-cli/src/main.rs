@@ -7,6 +7,7 @@
 mod bench;
 mod logger;
 mod memory;
+mod migration;
 mod plot_cmd;
 mod plots;
 mod progress;
@@ -42,6 +43,9 @@ enum Command {
     Resume(run::ResumeArgs),
     /// Run a grid of cases (parallel processes), then summary.csv and plots.
     Sweep(sweep::SweepArgs),
+    /// The migration velocity against height: one run per height (parallel,
+    /// resumable), then migration.csv, equilibria.json and migration.png.
+    Migration(migration::MigrationArgs),
     /// Draw the plots of a run or sweep directory again from its files.
     Plot(plot_cmd::PlotArgs),
     /// Run the verification suite (exactness, convergence rates) and print a table.
@@ -74,6 +78,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Resume(args) => run::resume(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Migration(args) => migration::run(args),
         Command::Plot(args) => plot_cmd::run(args),
         Command::Verify(args) => verify::run(args),
         Command::Bench(cmd) => bench::run(cmd),

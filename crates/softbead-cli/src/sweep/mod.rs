@@ -72,14 +72,7 @@ pub struct SweepArgs {
 pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
     let spec = spec::read(&args.sweep).map_err(|e| CliError::Input(e.to_string()))?;
     let plan = plan::plan(&spec, &args.set).map_err(|e| CliError::Input(e.to_string()))?;
-    for case in &plan.cases {
-        crate::run::parameters(&case.config).map_err(|e| match e {
-            CliError::Input(m) => {
-                CliError::Input(format!("{}: case {}: {m}", spec.source, case.name))
-            }
-            other => other,
-        })?;
-    }
+    check_cases(&spec.source, &plan)?;
     let emit_dir = match args.emit.as_slice() {
         [] => None,
         [format, rest @ ..] => {
@@ -114,11 +107,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
             dir.display()
         )));
     }
-    let states: Vec<CaseState> = plan
-        .cases
-        .iter()
-        .map(|c| classify(c, &dir.join(&c.name)))
-        .collect();
+    let states = states_of(&dir, &plan);
     let say = |text: &str| {
         if !args.quiet {
             eprintln!("{text}");
@@ -131,27 +120,75 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    refuse_stale(&dir, &plan, &states)?;
-    create_dir(&dir)?;
-    write_case_configs(&dir, &plan)?;
-    let record = Record::of_plan(&plan, &args.sweep);
-    record.write(&dir)?;
-
+    let record = prepare(&dir, &plan, &states, &args.sweep)?;
     if !args.emit.is_empty() {
         return emit_slurm(&dir, &plan, &stem, &spec.slurm, &say);
     }
     if args.collect {
         return finish(&dir, &record, &say, false);
     }
+    run_plan(&dir, &plan, &states, &record, args.jobs, args.quiet)
+}
 
+/// Every case's config maps to the library's parameters (the errors name
+/// `source` and the case).
+pub fn check_cases(source: &str, plan: &Plan) -> Result<(), CliError> {
+    for case in &plan.cases {
+        crate::run::parameters(&case.config).map_err(|e| match e {
+            CliError::Input(m) => CliError::Input(format!("{source}: case {}: {m}", case.name)),
+            other => other,
+        })?;
+    }
+    Ok(())
+}
+
+/// The state of each case's run directory in `dir`.
+pub fn states_of(dir: &Path, plan: &Plan) -> Vec<CaseState> {
+    plan.cases
+        .iter()
+        .map(|c| classify(c, &dir.join(&c.name)))
+        .collect()
+}
+
+/// Checks that no run directory holds another configuration, then writes the
+/// sweep directory's frame: the folders, every case's config and `sweep.json`
+/// (naming `source`, the sweep or config file).
+pub fn prepare(
+    dir: &Path,
+    plan: &Plan,
+    states: &[CaseState],
+    source: &Path,
+) -> Result<Record, CliError> {
+    refuse_stale(dir, plan, states)?;
+    create_dir(dir)?;
+    write_case_configs(dir, plan)?;
+    let record = Record::of_plan(plan, source);
+    record.write(dir)?;
+    Ok(record)
+}
+
+/// Runs the cases that are not finished, `jobs` at a time (default: the
+/// cores), then writes summary.csv and the plots ([`finish`]).
+pub fn run_plan(
+    dir: &Path,
+    plan: &Plan,
+    states: &[CaseState],
+    record: &Record,
+    jobs: Option<u32>,
+    quiet: bool,
+) -> Result<ExitCode, CliError> {
+    let say = |text: &str| {
+        if !quiet {
+            eprintln!("{text}");
+        }
+    };
     let count = |f: fn(&CaseState) -> bool| states.iter().filter(|s| f(s)).count();
     let done = count(|s| matches!(s, CaseState::Done { .. }));
     let failed = count(|s| matches!(s, CaseState::Failed { .. }));
     let to_run = count(|s| matches!(s, CaseState::New));
     let to_resume = count(|s| matches!(s, CaseState::Resumable | CaseState::Extend { .. }));
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = args
-        .jobs
+    let jobs = jobs
         .map_or(cores, |j| j as usize)
         .min((to_run + to_resume).max(1));
     let pace = if to_run + to_resume == 0 {
@@ -170,7 +207,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
             String::new()
         }
     ));
-    for (case, state) in plan.cases.iter().zip(&states) {
+    for (case, state) in plan.cases.iter().zip(states) {
         if let CaseState::Failed { message } = state {
             say(&format!(
                 "  failed earlier: {} ({message}); delete {} to run it again",
@@ -184,14 +221,10 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
             "cannot find the softbead binary to run the cases: {e}"
         ))
     })?;
-    let options = RunOptions {
-        jobs,
-        quiet: args.quiet,
-        exe,
-    };
-    let (ended, interrupted) = runner::run_cases(&dir, &plan.cases, &states, &options)?;
+    let options = RunOptions { jobs, quiet, exe };
+    let (ended, interrupted) = runner::run_cases(dir, &plan.cases, states, &options)?;
     let busy = ended.iter().filter(|(_, e)| *e == Ended::Busy).count();
-    let code = finish(&dir, &record, &say, interrupted)?;
+    let code = finish(dir, record, &say, interrupted)?;
     if busy > 0 {
         say(&format!(
             "note: {busy} case(s) were being run by another process and were skipped"
@@ -202,7 +235,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
 
 /// Writes summary.csv and the plots; the exit code: 130 if interrupted, 1
 /// if a case is not done, else 0.
-fn finish(
+pub fn finish(
     dir: &Path,
     record: &Record,
     say: &dyn Fn(&str),

@@ -1,5 +1,7 @@
-//! Post-processing of the particle: shape metrics (volume, centroid, second moments, D, θ)
-//! and the steady-state test of their time series.
+//! Post-processing of the particle: shape metrics (volume, centroid, second moments, D, θ),
+//! the steady-state test of their time series, and the migration velocity and equilibrium
+//! heights of its trajectories.
 
+pub mod migration;
 pub mod shape;
 pub mod steady;

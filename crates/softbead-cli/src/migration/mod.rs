@@ -1,0 +1,202 @@
+//! `softbead migration [CONFIG] --heights y1,y2,…`: the cross-stream migration
+//! velocity against height (docs/SWEEPS.md, "Migration velocity against height").
+//!
+//! Each height (with `--seeds N`, each of N meshes of it) is a case of a sweep over
+//! `particle.initial_y` (and `mesh.seed`), run as `softbead sweep` runs its cases —
+//! parallel child processes, a rerun resumes — with `run.stop_when_steady = false`
+//! (a `--set` may say otherwise). From each finished case's `series.csv` the velocity
+//! `d(y_c/H)/dγ` over the strain window `[--from, run.strain]` and its error
+//! ([`softbead::analysis::migration`]); the meshes of a height combined, the
+//! mesh-to-mesh scatter counted as a noise; the equilibria from the signs.
+//!
+//! ```text
+//! DIR/migration.csv    y_over_H,velocity,velocity_error,D,theta_deg,strain,status
+//! DIR/equilibria.json  [{"y_over_H", "error", "stable", "by_symmetry"}, …]
+//! DIR/migration.png    v against y/H, error bars, the zero line, the equilibria
+//! DIR/…                the sweep's own files (sweep.json, cases/, logs/, summary.csv)
+//! ```
+//!
+//! `y_over_H` is the mean height over the window (where `velocity` applies), `D`
+//! and `theta_deg` the window's means, `strain` the window's end; `status` is
+//! `resolved` (|v| ≥ 3 error), `unresolved`, `mid-plane` (a start on it: v vanishes
+//! by symmetry, and what is measured is the discretisation's artefact), or the
+//! run's own status when it did not finish (failed, interrupted, not-started).
+
+mod output;
+mod plot;
+
+use crate::config::{KeyValue, Origin, BUILT_IN_SOURCE};
+use crate::sweep::plan::{plan, Plan};
+use crate::sweep::spec::{Axis, Base, SlurmOptions, SweepSpec};
+use crate::sweep::{check_cases, prepare, run_plan, states_of};
+use crate::CliError;
+use clap::Args;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use toml::Value;
+
+/// The most meshes (mesher seeds) per height.
+const MAX_SEEDS: u32 = 16;
+
+#[derive(Args)]
+pub struct MigrationArgs {
+    /// The case (TOML); the built-in default case when omitted.
+    config: Option<PathBuf>,
+    /// The starting heights y_c/H, comma-separated (e.g. `0,0.1,0.2`).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        required = true,
+        allow_hyphen_values = true
+    )]
+    heights: Vec<f64>,
+    /// The directory [default: runs/<config stem>-migration]. Rerunning into it
+    /// skips finished heights and resumes interrupted ones.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Heights run at once [default: the number of cores].
+    #[arg(long, short, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    jobs: Option<u32>,
+    /// Meshes per height (mesher seeds 1..N): their scatter enters the error.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=MAX_SEEDS as i64))]
+    seeds: u32,
+    /// Start of the strain window of the velocity fit [default: half of run.strain].
+    #[arg(long, value_name = "STRAIN")]
+    from: Option<f64>,
+    /// Override a config key in every case, e.g. `--set particle.capillary=0.05`.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    set: Vec<String>,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// The key of the height axis.
+const HEIGHT_KEY: &str = "particle.initial_y";
+/// The key of the mesh axis (with `--seeds` > 1).
+const SEED_KEY: &str = "mesh.seed";
+
+/// `softbead migration`.
+pub fn run(args: MigrationArgs) -> Result<ExitCode, CliError> {
+    let spec = spec_of(&args)?;
+    let mut overrides = vec!["run.stop_when_steady=false".to_string()];
+    overrides.extend(args.set.iter().cloned());
+    let plan = plan(&spec, &overrides).map_err(|e| CliError::Input(e.to_string()))?;
+    check_cases(&spec.source, &plan)?;
+    let window = window_of(&args, &plan)?;
+    let stem = args
+        .config
+        .as_deref()
+        .and_then(|p| p.file_stem())
+        .and_then(|s| s.to_str())
+        .unwrap_or("default");
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("runs").join(format!("{stem}-migration")));
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::Input(format!(
+            "{}: exists and is not a directory",
+            dir.display()
+        )));
+    }
+    let states = states_of(&dir, &plan);
+    let source = args
+        .config
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(BUILT_IN_SOURCE));
+    let record = prepare(&dir, &plan, &states, &source)?;
+    let ran = run_plan(&dir, &plan, &states, &record, args.jobs, args.quiet);
+    if let Err(CliError::Input(_)) = ran {
+        return ran;
+    }
+    let curve = output::measure(&dir, &plan, &record, window);
+    output::write(&dir, &curve)?;
+    if let Err(e) = plot::draw(&dir, &curve) {
+        if !args.quiet {
+            eprintln!("warning: {e}");
+        }
+    }
+    if !args.quiet {
+        eprintln!("{}", output::report(&dir, &curve));
+    }
+    ran
+}
+
+/// The sweep of the heights (and seeds) over the config.
+fn spec_of(args: &MigrationArgs) -> Result<SweepSpec, CliError> {
+    let arg = format!(
+        "--heights {}",
+        args.heights
+            .iter()
+            .map(|h| h.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    for (i, h) in args.heights.iter().enumerate() {
+        if !h.is_finite() || args.heights[..i].contains(h) {
+            return Err(CliError::Input(format!(
+                "{arg}: {h} is {}; give distinct finite heights y_c/H",
+                if h.is_finite() {
+                    "repeated"
+                } else {
+                    "not finite"
+                }
+            )));
+        }
+    }
+    let (base, source) = match &args.config {
+        None => (Base::Defaults, BUILT_IN_SOURCE.to_string()),
+        Some(path) => {
+            let bytes = std::fs::read(path).map_err(|e| {
+                CliError::Input(format!("{}: cannot read the config: {e}", path.display()))
+            })?;
+            (
+                Base::File {
+                    path: path.clone(),
+                    bytes,
+                },
+                path.display().to_string(),
+            )
+        }
+    };
+    let origin = Origin::Set { arg: arg.clone() };
+    let mut grid = vec![Axis {
+        key: HEIGHT_KEY,
+        values: args
+            .heights
+            .iter()
+            .map(|&h| (Value::Float(h), origin.clone()))
+            .collect(),
+    }];
+    if args.seeds > 1 {
+        let origin = Origin::Set {
+            arg: format!("--seeds {}", args.seeds),
+        };
+        grid.push(Axis {
+            key: SEED_KEY,
+            values: (1..=args.seeds)
+                .map(|s| (Value::Integer(s.into()), origin.clone()))
+                .collect(),
+        });
+    }
+    Ok(SweepSpec {
+        source,
+        base,
+        set: Vec::<KeyValue>::new(),
+        grid,
+        slurm: SlurmOptions::default(),
+    })
+}
+
+/// The strain window `[from, run.strain]` (every case has the same strain).
+fn window_of(args: &MigrationArgs, plan: &Plan) -> Result<(f64, f64), CliError> {
+    let strain = plan.cases.first().map_or(0.0, |c| c.config.run.strain);
+    let from = args.from.unwrap_or(0.5 * strain);
+    if !(from.is_finite() && from >= 0.0 && from < strain) {
+        return Err(CliError::Input(format!(
+            "--from {from}: the window's start must be >= 0 and below run.strain = {strain}"
+        )));
+    }
+    Ok((from, strain))
+}
