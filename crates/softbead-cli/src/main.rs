@@ -4,23 +4,10 @@
 //! 1 the computation failed, 2 bad input, 130 a run stopped by SIGINT/SIGTERM
 //! (after writing its checkpoint).
 
-mod bench;
-mod logger;
-mod memory;
-mod plot_cmd;
-mod plots;
-mod progress;
-mod resources;
-mod run;
-mod rundir;
-mod safety;
-mod series_read;
-mod sweep;
-mod verify;
-
 use clap::{Parser, Subcommand};
-// The config layer is the crate's library target (for its tests too).
-use softbead_cli::config;
+// Everything behind the subcommands is the crate's library target (for its
+// tests and the Python module too).
+use softbead_cli::{bench, logger, plot_cmd, run, sweep, verify, CliError};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -49,15 +36,6 @@ enum Command {
     /// Benchmarks timed against reference codes.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
-}
-
-/// An error for people: what went wrong and the exit code it maps to.
-#[derive(Debug)]
-pub enum CliError {
-    /// Bad input (exit code 2).
-    Input(String),
-    /// The computation failed (exit code 1).
-    Failed(String),
 }
 
 fn main() -> ExitCode {

@@ -36,6 +36,12 @@
 //! `run.max_memory_gb` (or the memory available) is refused with exit code 2,
 //! before meshing (from the mesh sizes) and again after (from the mesh).
 //!
+//! **Front ends.** [`start_run`] and [`resume_run`] do the work of both
+//! subcommands and report through a [`Monitor`]: the program's is
+//! [`Terminal`] (a progress bar and the signal handler); the Python module
+//! (`crates/softbead-py`) has its own (a notebook's progress bar, Ctrl-C),
+//! so both write the same run directory.
+//!
 //! **Steady state** ([`softbead::analysis::steady`]): the means of D and θ
 //! over the last ripple period (2π strain units) and the one before differ by
 //! less than `run.steady_tolerance` (relative) and 0.1°; the steady values are
@@ -213,52 +219,160 @@ fn stop_flag(quiet: bool) -> Arc<AtomicBool> {
     flag
 }
 
-/// `softbead run`.
+/// What a run tells the person watching it, and how they stop it: the
+/// program's [`Terminal`], or another front end's (the Python module's
+/// progress bar and Ctrl-C).
+pub trait Monitor {
+    /// Steps `first + 1 ..= total` are to be taken (called before any note).
+    fn start(&mut self, first: u64, total: u64);
+    /// A line for people.
+    fn note(&self, text: &str);
+    /// After step `step`, at `strain`, with the deformation `d` and the angle `theta_deg`.
+    fn step(&mut self, step: u64, strain: f64, d: f64, theta_deg: f64);
+    /// Whether the run should stop (after writing a checkpoint) before its next step.
+    fn stop_requested(&mut self) -> bool;
+    /// The loop is over (before the closing lines or an error).
+    fn finish(&self);
+}
+
+/// The program's [`Monitor`]: the [`Progress`] bar (or plain lines, or
+/// nothing with `--quiet`) and the SIGINT/SIGTERM handler, installed when
+/// the run starts.
+pub struct Terminal {
+    quiet: bool,
+    progress: Progress,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+impl Terminal {
+    /// The monitor of `softbead run` / `softbead resume` (`--quiet`: errors only).
+    pub fn new(quiet: bool) -> Self {
+        Terminal {
+            quiet,
+            progress: Progress::Quiet,
+            stop: None,
+        }
+    }
+}
+
+impl Monitor for Terminal {
+    fn start(&mut self, first: u64, total: u64) {
+        self.progress = Progress::new(self.quiet, first, total);
+        self.stop = Some(stop_flag(self.quiet));
+    }
+
+    fn note(&self, text: &str) {
+        self.progress.note(text);
+    }
+
+    fn step(&mut self, step: u64, strain: f64, d: f64, theta_deg: f64) {
+        self.progress.step(step, strain, d, theta_deg);
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
+    fn finish(&self) {
+        self.progress.finish();
+    }
+}
+
+/// A new run: what `softbead run` is given.
+#[derive(Clone, Debug, Default)]
+pub struct RunRequest {
+    /// The case (TOML); the built-in default case when `None`.
+    pub config: Option<PathBuf>,
+    /// `section.key=value` overrides, as `--set` takes them, in order.
+    pub sets: Vec<String>,
+    /// The run directory (default `runs/<config stem>`, see [`rundir::prepare_new`]).
+    pub out: Option<PathBuf>,
+    /// Use `out` even if it holds files (the files a run writes are replaced).
+    pub force: bool,
+}
+
+/// How a run that did not fail ended.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    /// Its run directory.
+    pub dir: PathBuf,
+    /// Finished, steady or interrupted (after a checkpoint).
+    pub status: Status,
+}
+
+impl RunOutcome {
+    /// The program's exit code: 130 for an interrupted run, else 0.
+    fn exit_code(&self) -> ExitCode {
+        if self.status == Status::Interrupted {
+            ExitCode::from(EXIT_INTERRUPTED)
+        } else {
+            ExitCode::SUCCESS
+        }
+    }
+}
+
 /// The built-in default case: `cases/default.toml` (a quick, coarse run).
 pub const DEFAULT_CASE: &str = include_str!("../../../cases/default.toml");
 
-pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
-    let config = match &args.config {
-        Some(path) => config::resolve_file(path, &args.set),
-        None => config::resolve(DEFAULT_CASE, BUILT_IN_SOURCE, &args.set),
+/// The resolved config of `config` (the built-in default case when `None`)
+/// with the `--set` overrides `sets`, or the bad input's message.
+pub fn resolve_config(config: Option<&Path>, sets: &[String]) -> Result<Config, CliError> {
+    match config {
+        Some(path) => config::resolve_file(path, sets),
+        None => config::resolve(DEFAULT_CASE, BUILT_IN_SOURCE, sets),
     }
-    .map_err(input)?;
+    .map_err(input)
+}
+
+/// `softbead run`.
+pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
+    let request = RunRequest {
+        config: args.config,
+        sets: args.set,
+        out: args.out,
+        force: args.force,
+    };
+    Ok(start_run(&request, &mut Terminal::new(args.quiet))?.exit_code())
+}
+
+/// A new run into its run directory, reported to `monitor`.
+pub fn start_run(request: &RunRequest, monitor: &mut dyn Monitor) -> Result<RunOutcome, CliError> {
+    let config = resolve_config(request.config.as_deref(), &request.sets)?;
     let mut params = parameters(&config)?;
     let fault_plan = safety::install_fault_plan()?;
     let from_config = memory::estimate_from_config(&config);
     memory::check(&config, &from_config, "estimated from the mesh sizes")?;
     let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
     params.dt = dt;
-    let stem = args
+    let stem = request
         .config
         .as_deref()
         .and_then(Path::file_stem)
         .and_then(|s| s.to_str())
         .unwrap_or("default");
-    let dir = rundir::prepare_new(args.out.as_deref(), stem, args.force)?;
+    let dir = rundir::prepare_new(request.out.as_deref(), stem, request.force)?;
     safety::remove_failing_state(&dir)?;
     rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
-    let progress = Progress::new(args.quiet, 0, total);
-    progress.note(&format!("softbead run: writing to {}", dir.display()));
+    monitor.start(0, total);
+    monitor.note(&format!("softbead run: writing to {}", dir.display()));
     if let Some(plan) = &fault_plan {
-        progress.note(&format!(
+        monitor.note(&format!(
             "testing: injecting faults {plan:?} ({})",
             safety::FAULT_ENV
         ));
     }
     if dt != config.run.dt {
-        progress.note(&format!(
+        monitor.note(&format!(
             "note: run.strain = {} is not a whole number of steps of run.dt = {}; taking {total} \
              steps of {dt}",
             config.run.strain, config.run.dt
         ));
     }
-    let stop = stop_flag(args.quiet);
     let started = Instant::now();
     let sim = match Simulation::new(params.clone()) {
         Ok(sim) => sim,
         Err(e) => {
-            progress.finish();
+            monitor.finish();
             let message = format!("setting up the simulation (step 0): {e}");
             let summary = json!({
                 "status": "failed",
@@ -278,7 +392,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
     let from_mesh =
         memory::estimate_from_mesh(&config, sim.state.mesh.num_cells(), sim.num_unknowns());
     if let Err(e) = memory::check(&config, &from_mesh, "counted on the generated mesh") {
-        progress.finish();
+        monitor.finish();
         let (CliError::Input(message) | CliError::Failed(message)) = &e;
         let summary = json!({
             "status": "refused",
@@ -290,7 +404,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         rundir::write_text(&dir, rundir::SUMMARY_FILE, &pretty(&summary))?;
         return Err(e);
     }
-    progress.note(&format!(
+    monitor.note(&format!(
         "mesh: {} cells, {} Stokes dofs; {total} steps of {dt} (set-up {}); memory estimate {:.0} MB",
         sim.state.mesh.num_cells(),
         sim.num_dofs(),
@@ -311,8 +425,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         memory: memory_json(Some(&from_config), &from_mesh, &config),
         config,
         series,
-        progress,
-        stop,
+        monitor,
         setup_s: started.elapsed().as_secs_f64(),
     };
     run.checkpoint(&mut session)?;
@@ -321,8 +434,18 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
 
 /// `softbead resume`.
 pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
-    let dir = args.dir;
-    for arg in &args.set {
+    Ok(resume_run(&args.dir, &args.set, &mut Terminal::new(args.quiet))?.exit_code())
+}
+
+/// Continues the run in `dir` from its last checkpoint, with the `[run]`
+/// overrides `sets` ([`RESUMABLE_KEYS`]), reported to `monitor`.
+pub fn resume_run(
+    dir: &Path,
+    sets: &[String],
+    monitor: &mut dyn Monitor,
+) -> Result<RunOutcome, CliError> {
+    let dir = dir.to_path_buf();
+    for arg in sets {
         let key = arg.split_once('=').map_or(arg.as_str(), |(k, _)| k).trim();
         if config::registry::find_path(key).is_some() && !RESUMABLE_KEYS.contains(&key) {
             return Err(CliError::Input(format!(
@@ -357,7 +480,7 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
             dir.display()
         )));
     }
-    let config = config::resolve_file(&config_path, &args.set).map_err(input)?;
+    let config = config::resolve_file(&config_path, sets).map_err(input)?;
     let checkpoint = rundir::read_checkpoint(&dir)?;
     let fault_plan = safety::install_fault_plan()?;
     let mut params = parameters(&config)?;
@@ -381,22 +504,22 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         )));
     }
     let started = Instant::now();
-    let progress = Progress::new(args.quiet, start, total);
-    progress.note(&format!(
+    monitor.start(start, total);
+    monitor.note(&format!(
         "softbead resume: {} from step {start} (strain {}) to step {total} (strain {})",
         dir.display(),
         start as f64 * dt,
         total as f64 * dt
     ));
     if !checkpoint.progress.exact_restart {
-        progress.note(
+        monitor.note(
             "note: this checkpoint was written by an earlier version on an interrupt between the \
              regular ones: the continuation agrees with an uninterrupted run to the solver \
              tolerance, not bit for bit",
         );
     }
     if (total as f64 * dt - config.run.strain).abs() > 1e-9 * config.run.strain {
-        progress.note(&format!(
+        monitor.note(&format!(
             "note: run.strain = {} is not a whole number of steps of {dt}; the run ends at \
              strain {}",
             config.run.strain,
@@ -404,14 +527,14 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         ));
     }
     if let Some(plan) = &fault_plan {
-        progress.note(&format!(
+        monitor.note(&format!(
             "testing: injecting faults {plan:?} ({})",
             safety::FAULT_ENV
         ));
     }
     let (series, rows) = Series::truncate_and_open(&dir, start)?;
     safety::remove_failing_state(&dir)?;
-    if !args.set.is_empty() {
+    if !sets.is_empty() {
         rundir::write_text(&dir, rundir::CONFIG_FILE, &config.to_toml_string())?;
     }
     let mut book = checkpoint.progress;
@@ -425,7 +548,6 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         Some((fields, surface)) => (book.fields, book.surface) = (fields, surface),
         None => rundir::remove_outputs_from(&dir, book.fields.len())?,
     }
-    let stop = stop_flag(args.quiet);
     let mut sim = Simulation::from_state(params, checkpoint.state).map_err(|e| {
         CliError::Failed(format!(
             "rebuilding the simulation from {} (step {start}): {e}",
@@ -449,8 +571,7 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         memory: memory_json(None, &from_mesh, &config),
         config,
         series,
-        progress,
-        stop,
+        monitor,
         setup_s: started.elapsed().as_secs_f64(),
     };
     finish(run, session)
@@ -469,28 +590,27 @@ fn settings(config: &Config, total: u64) -> RunSettings {
 }
 
 /// The writers of a run directory: the observer of the library's [`Run`].
-struct Session {
+struct Session<'m> {
     dir: PathBuf,
     config: Config,
     series: Series,
     outputs: Outputs,
-    progress: Progress,
-    stop: Arc<AtomicBool>,
+    monitor: &'m mut dyn Monitor,
     /// Seconds of this session before the loop (meshing or reading).
     setup_s: f64,
     /// The memory estimates and limit, for the summary.
     memory: serde_json::Value,
 }
 
-impl Observer for Session {
+impl Observer for Session<'_> {
     type Error = CliError;
 
     fn stop_requested(&mut self) -> bool {
-        self.stop.load(Ordering::SeqCst)
+        self.monitor.stop_requested()
     }
 
     fn recovery(&mut self, recovery: &Recovery) {
-        self.progress.note(&format!(
+        self.monitor.note(&format!(
             "step {} (strain {}): {}; {}",
             recovery.step, recovery.strain, recovery.cause, recovery.action
         ));
@@ -501,11 +621,11 @@ impl Observer for Session {
     }
 
     fn warning(&mut self, text: &str) {
-        self.progress.note(&format!("warning: {text}"));
+        self.monitor.note(&format!("warning: {text}"));
     }
 
     fn steady(&mut self, v: &SteadyValues, row: &SeriesRow) {
-        self.progress.note(&format!(
+        self.monitor.note(&format!(
             "steady at strain {:.3} (step {}): D = {:.5} ± {:.5}, theta = {:.3} ± {:.3} deg",
             v.strain,
             row.step,
@@ -534,7 +654,7 @@ impl Observer for Session {
     }
 
     fn stepped(&mut self, run: &Run, row: &SeriesRow) {
-        self.progress.step(
+        self.monitor.step(
             run.step_number(),
             row.strain,
             row.deformation,
@@ -545,28 +665,27 @@ impl Observer for Session {
 
 /// Runs the time loop of `run` to its end, then the summary and the closing
 /// lines (or the failure's files and error).
-fn finish(mut run: Run, mut session: Session) -> Result<ExitCode, CliError> {
+fn finish(mut run: Run, mut session: Session) -> Result<RunOutcome, CliError> {
     let status = match run.run(&mut session) {
         Ok(status) => status,
         Err(RunError::Step(failure)) => return session.fail(&run, failure),
         Err(RunError::Observer(e)) => return Err(e),
     };
     session.write_summary(&run, status, None)?;
-    session.progress.finish();
+    session.monitor.finish();
     session.report(&run, status);
-    Ok(if status == Status::Interrupted {
-        ExitCode::from(EXIT_INTERRUPTED)
-    } else {
-        ExitCode::SUCCESS
+    Ok(RunOutcome {
+        dir: session.dir,
+        status,
     })
 }
 
-impl Session {
+impl Session<'_> {
     /// Redraws the plots and the particle's section; a failure is reported,
     /// not fatal.
     fn plots(&self, run: &Run) {
         if let Err(e) = plots::write_plots(&self.dir, run.rows()) {
-            self.progress.note(&format!("warning: {e}"));
+            self.monitor.note(&format!("warning: {e}"));
         }
         let surface = run.sim.surface_triangles();
         let z_c = run.rows().last().map_or_else(
@@ -577,14 +696,14 @@ impl Session {
         if let Err(e) =
             plots::write_particle_section(&self.dir, &surface, z_c, height, run.strain())
         {
-            self.progress.note(&format!("warning: {e}"));
+            self.monitor.note(&format!("warning: {e}"));
         }
     }
 
     /// A failed step: the failing state's fields, summary, plots, and the
     /// error for `main` (exit code 1).
-    fn fail(&mut self, run: &Run, failure: StepFailure) -> Result<ExitCode, CliError> {
-        self.progress.finish();
+    fn fail(&mut self, run: &Run, failure: StepFailure) -> Result<RunOutcome, CliError> {
+        self.monitor.finish();
         let from = run.strain();
         // Strains as step · Δt, one rounding, as in series.csv.
         let to = failure.step as f64 * failure.dt;
@@ -715,14 +834,14 @@ impl Session {
                 run.strain()
             ),
         };
-        self.progress.note(&format!("{what} ({wall})"));
+        self.monitor.note(&format!("{what} ({wall})"));
         if let Some(r) = run.rows().last() {
-            self.progress.note(&format!(
+            self.monitor.note(&format!(
                 "  D = {:.5}  theta = {:.3} deg  y_c/H = {:.5}  volume = {:.6}  remeshes {}",
                 r.deformation, r.theta_deg, r.y_c_over_h, r.volume_ratio, r.remeshes
             ));
         }
-        self.progress.note(&format!("  results in {dir}"));
+        self.monitor.note(&format!("  results in {dir}"));
     }
 }
 

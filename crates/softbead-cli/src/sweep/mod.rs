@@ -68,10 +68,10 @@ pub struct SweepArgs {
     quiet: bool,
 }
 
-/// `softbead sweep`.
-pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
-    let spec = spec::read(&args.sweep).map_err(|e| CliError::Input(e.to_string()))?;
-    let plan = plan::plan(&spec, &args.set).map_err(|e| CliError::Input(e.to_string()))?;
+/// The cases of `spec` with the `--set` overrides, each checked against the
+/// config layer and the library's parameters.
+pub fn plan_cases(spec: &spec::SweepSpec, overrides: &[String]) -> Result<Plan, CliError> {
+    let plan = plan::plan(spec, overrides).map_err(|e| CliError::Input(e.to_string()))?;
     for case in &plan.cases {
         crate::run::parameters(&case.config).map_err(|e| match e {
             CliError::Input(m) => {
@@ -80,6 +80,38 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
             other => other,
         })?;
     }
+    Ok(plan)
+}
+
+/// The states of the cases of `plan` in the sweep directory `dir`.
+pub fn case_states(dir: &Path, plan: &Plan) -> Vec<CaseState> {
+    plan.cases
+        .iter()
+        .map(|c| classify(c, &dir.join(&c.name)))
+        .collect()
+}
+
+/// Lays the sweep out in `dir` before anything runs: refuses run
+/// directories of another configuration, writes each case's config and
+/// `sweep.json` (naming `sweep_file`); returns the record.
+pub fn lay_out(
+    dir: &Path,
+    plan: &Plan,
+    states: &[CaseState],
+    sweep_file: &Path,
+) -> Result<Record, CliError> {
+    refuse_stale(dir, plan, states)?;
+    create_dir(dir)?;
+    write_case_configs(dir, plan)?;
+    let record = Record::of_plan(plan, sweep_file);
+    record.write(dir)?;
+    Ok(record)
+}
+
+/// `softbead sweep`.
+pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
+    let spec = spec::read(&args.sweep).map_err(|e| CliError::Input(e.to_string()))?;
+    let plan = plan_cases(&spec, &args.set)?;
     let emit_dir = match args.emit.as_slice() {
         [] => None,
         [format, rest @ ..] => {
@@ -114,11 +146,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
             dir.display()
         )));
     }
-    let states: Vec<CaseState> = plan
-        .cases
-        .iter()
-        .map(|c| classify(c, &dir.join(&c.name)))
-        .collect();
+    let states = case_states(&dir, &plan);
     let say = |text: &str| {
         if !args.quiet {
             eprintln!("{text}");
@@ -131,11 +159,7 @@ pub fn run(args: SweepArgs) -> Result<ExitCode, CliError> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    refuse_stale(&dir, &plan, &states)?;
-    create_dir(&dir)?;
-    write_case_configs(&dir, &plan)?;
-    let record = Record::of_plan(&plan, &args.sweep);
-    record.write(&dir)?;
+    let record = lay_out(&dir, &plan, &states, &args.sweep)?;
 
     if !args.emit.is_empty() {
         return emit_slurm(&dir, &plan, &stem, &spec.slurm, &say);
@@ -208,11 +232,7 @@ fn finish(
     say: &dyn Fn(&str),
     interrupted: bool,
 ) -> Result<ExitCode, CliError> {
-    let results = summary::collect(dir, record);
-    summary::write_summary_csv(dir, record, &results)?;
-    if let Err(e) = plots::write_sweep_plots(dir, record, &results) {
-        say(&format!("warning: {e}"));
-    }
+    let results = collect(dir, record, say)?;
     let not_done: Vec<&summary::CaseResult> = results.iter().filter(|r| !r.is_done()).collect();
     say(&format!(
         "summary: {} ({} of {} cases finished); plots: {}",
@@ -242,6 +262,21 @@ fn finish(
         results.len(),
         list.join(", ")
     )))
+}
+
+/// Reads every case's run directory, writes `summary.csv` and the plots (a
+/// plot that cannot be drawn is a warning, told to `say`); returns the rows.
+pub fn collect(
+    dir: &Path,
+    record: &Record,
+    say: &dyn Fn(&str),
+) -> Result<Vec<summary::CaseResult>, CliError> {
+    let results = summary::collect(dir, record);
+    summary::write_summary_csv(dir, record, &results)?;
+    if let Err(e) = plots::write_sweep_plots(dir, record, &results) {
+        say(&format!("warning: {e}"));
+    }
+    Ok(results)
 }
 
 /// A directory holding a run of another configuration is never touched.

@@ -18,6 +18,7 @@
 
 use super::plan::Case;
 use super::state::{classify, read_summary, CaseState};
+use crate::run::{resume_run, start_run, Monitor, RunOutcome, RunRequest};
 use crate::CliError;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -235,7 +236,9 @@ fn terminate(child: &Child) {
 }
 
 /// Takes the case's lock without waiting; `None` if another process holds it.
-fn lock_case(logs: &Path, name: &str) -> Result<Option<File>, CliError> {
+/// Locks a case (`flock` on `LOGS/NAME.lock`) for as long as the file is
+/// held; `None` if another process holds it.
+pub fn lock_case(logs: &Path, name: &str) -> Result<Option<File>, CliError> {
     use std::os::unix::io::AsRawFd;
     let path = logs.join(format!("{name}.lock"));
     let file = OpenOptions::new()
@@ -261,33 +264,88 @@ fn lock_case(logs: &Path, name: &str) -> Result<Option<File>, CliError> {
     }
 }
 
-/// The command line of a case, as arguments after the binary.
-pub fn case_arguments(dir: &Path, case: &Case, state: &CaseState) -> (&'static str, Vec<String>) {
-    let run_dir = dir.join(&case.name).display().to_string();
+/// What running a case means, by its state: a new run of its config into
+/// its run directory, or a resume of that directory (with `--set` overrides
+/// for a finished run to extend).
+#[derive(Clone, Debug, PartialEq)]
+pub enum CaseAction {
+    /// `softbead run CONFIG --out DIR --force`.
+    Run { config: PathBuf, out: PathBuf },
+    /// `softbead resume DIR [--set ...]`.
+    Resume { dir: PathBuf, sets: Vec<String> },
+}
+
+/// The action of a case in `state` (with the verb that the sweep prints).
+pub fn case_action(dir: &Path, case: &Case, state: &CaseState) -> (&'static str, CaseAction) {
+    let run_dir = dir.join(&case.name);
     match state {
-        CaseState::Resumable => ("resume", vec!["resume".into(), run_dir, "--quiet".into()]),
-        CaseState::Extend { sets } => {
-            let mut args = vec!["resume".into(), run_dir, "--quiet".into()];
-            for s in sets {
-                args.push("--set".into());
-                args.push(s.clone());
-            }
-            ("extend", args)
-        }
+        CaseState::Resumable => (
+            "resume",
+            CaseAction::Resume {
+                dir: run_dir,
+                sets: Vec::new(),
+            },
+        ),
+        CaseState::Extend { sets } => (
+            "extend",
+            CaseAction::Resume {
+                dir: run_dir,
+                sets: sets.clone(),
+            },
+        ),
         _ => (
             "run   ",
-            vec![
-                "run".into(),
-                dir.join(CASES_DIR)
-                    .join(format!("{}.toml", case.name))
-                    .display()
-                    .to_string(),
-                "--out".into(),
-                run_dir,
-                "--force".into(),
-                "--quiet".into(),
-            ],
+            CaseAction::Run {
+                config: dir.join(CASES_DIR).join(format!("{}.toml", case.name)),
+                out: run_dir,
+            },
         ),
+    }
+}
+
+/// The command line of a case, as arguments after the binary.
+pub fn case_arguments(dir: &Path, case: &Case, state: &CaseState) -> (&'static str, Vec<String>) {
+    let (verb, action) = case_action(dir, case, state);
+    let args = match action {
+        CaseAction::Resume { dir, sets } => {
+            let mut args = vec!["resume".into(), dir.display().to_string(), "--quiet".into()];
+            for s in sets {
+                args.push("--set".into());
+                args.push(s);
+            }
+            args
+        }
+        CaseAction::Run { config, out } => vec![
+            "run".into(),
+            config.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "--force".into(),
+            "--quiet".into(),
+        ],
+    };
+    (verb, args)
+}
+
+/// Runs a case in this process (the Python module's sweep), as its child
+/// process would, reported to `monitor`.
+pub fn run_case_in_process(
+    dir: &Path,
+    case: &Case,
+    state: &CaseState,
+    monitor: &mut dyn Monitor,
+) -> Result<RunOutcome, CliError> {
+    match case_action(dir, case, state).1 {
+        CaseAction::Run { config, out } => {
+            let request = RunRequest {
+                config: Some(config),
+                sets: Vec::new(),
+                out: Some(out),
+                force: true,
+            };
+            start_run(&request, monitor)
+        }
+        CaseAction::Resume { dir, sets } => resume_run(&dir, &sets, monitor),
     }
 }
 
