@@ -52,7 +52,7 @@ use crate::memory::{self, MemoryEstimate};
 use crate::plots;
 use crate::progress::{clock, Progress};
 use crate::resources::peak_rss_mb;
-use crate::rundir::{self, Outputs, Series, SeriesRow};
+use crate::rundir::{self, Checkpoint, Outputs, Series, SeriesRow};
 use crate::safety;
 use crate::CliError;
 use clap::Args;
@@ -65,7 +65,7 @@ pub use softbead::run::steps_and_dt;
 use softbead::run::{
     remesh_rate, Bookkeeping, Observer, OutputEntry, Run, RunError, RunSettings, Status,
 };
-use softbead::sim::{Liquid, Parameters, Recovery, Simulation, StepFailure};
+use softbead::sim::{Liquid, Parameters, Recovery, Simulation, State, StepFailure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -481,18 +481,9 @@ pub fn resume_run(
         )));
     }
     let config = config::resolve_file(&config_path, sets).map_err(input)?;
-    let checkpoint = rundir::read_checkpoint(&dir)?;
+    let checkpoint = read_matching_checkpoint(&dir, &config)?;
     let fault_plan = safety::install_fault_plan()?;
-    let mut params = parameters(&config)?;
-    params.dt = checkpoint.params.dt;
-    if params != checkpoint.params {
-        return Err(CliError::Input(format!(
-            "{}: the configuration no longer matches the checkpoint's parameters (was the file \
-             edited?); restore it, or start a new run",
-            config_path.display()
-        )));
-    }
-    let dt = params.dt;
+    let dt = checkpoint.params.dt;
     let total = ((config.run.strain / dt).round() as u64).max(1);
     let start = checkpoint.progress.step;
     if total < start {
@@ -548,21 +539,10 @@ pub fn resume_run(
         Some((fields, surface)) => (book.fields, book.surface) = (fields, surface),
         None => rundir::remove_outputs_from(&dir, book.fields.len())?,
     }
-    let mut sim = Simulation::from_state(params, checkpoint.state).map_err(|e| {
-        CliError::Failed(format!(
-            "rebuilding the simulation from {} (step {start}): {e}",
-            dir.join(rundir::CHECKPOINT_FILE).display()
-        ))
-    })?;
+    let sim = rebuild_simulation(&dir, checkpoint.params, checkpoint.state, &book)?;
     let from_mesh =
         memory::estimate_from_mesh(&config, sim.state.mesh.num_cells(), sim.num_unknowns());
     memory::check(&config, &from_mesh, "counted on the checkpoint's mesh")?;
-    sim.times = serde_json::from_value(book.times.clone()).map_err(|e| {
-        CliError::Input(format!(
-            "{}: bad stage times: {e}",
-            dir.join(rundir::CHECKPOINT_FILE).display()
-        ))
-    })?;
     let run = Run::new(sim, settings(&config, total), rows, book, started);
     rundir::write_indexes(&dir, &run.outputs)?;
     let session = Session {
@@ -577,8 +557,45 @@ pub fn resume_run(
     finish(run, session)
 }
 
+/// `DIR/checkpoint.json`, refused unless its parameters are those of
+/// `config` (`DIR/config.toml` as resolved; the time step is the checkpoint's).
+pub fn read_matching_checkpoint(dir: &Path, config: &Config) -> Result<Checkpoint, CliError> {
+    let checkpoint = rundir::read_checkpoint(dir)?;
+    let mut params = parameters(config)?;
+    params.dt = checkpoint.params.dt;
+    if params != checkpoint.params {
+        return Err(CliError::Input(format!(
+            "{}: the configuration no longer matches the checkpoint's parameters (was the file \
+             edited?); restore it, or start a new run",
+            dir.join(rundir::CONFIG_FILE).display()
+        )));
+    }
+    Ok(checkpoint)
+}
+
+/// The simulation of a checkpoint read from `dir`, with its stage times
+/// from the bookkeeping `book`.
+pub fn rebuild_simulation(
+    dir: &Path,
+    params: Parameters,
+    state: State,
+    book: &Bookkeeping,
+) -> Result<Simulation, CliError> {
+    let path = dir.join(rundir::CHECKPOINT_FILE);
+    let step = state.step;
+    let mut sim = Simulation::from_state(params, state).map_err(|e| {
+        CliError::Failed(format!(
+            "rebuilding the simulation from {} (step {step}): {e}",
+            path.display()
+        ))
+    })?;
+    sim.times = serde_json::from_value(book.times.clone())
+        .map_err(|e| CliError::Input(format!("{}: bad stage times: {e}", path.display())))?;
+    Ok(sim)
+}
+
 /// The run's settings from `[run]`, ending at step `total`.
-fn settings(config: &Config, total: u64) -> RunSettings {
+pub fn settings(config: &Config, total: u64) -> RunSettings {
     RunSettings {
         total_steps: total,
         output_every: config.run.output_every,
