@@ -4,6 +4,7 @@
 #   fonts-dejavu-core  the font used for the text in the PNG plots
 #   python3-vtk9, python3-numpy   VTK's readers, for the test that loads the VTU/PVD
 #                      files in VTK (tests/readers_vtk.rs, scripts/check_vtk_outputs.py)
+# Then builds the Python module into .venv (scripts/install-python.sh).
 # Needs root (or sudo) only when something is missing. Safe to run again.
 set -euo pipefail
 need=()
@@ -19,3 +20,5 @@ if [ ${#need[@]} -gt 0 ]; then
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >/dev/null
 fi
+# The Python module, built into .venv (its own script: PyPI's maturin, numpy, pytest).
+bash "$(dirname "$0")/install-python.sh"
