@@ -28,10 +28,10 @@ use softbead::run::{
 };
 use softbead::sim::Simulation;
 use softbead_cli::config::Config;
-use softbead_cli::rundir::{self, Series};
 use softbead_cli::run::{
     parameters, read_matching_checkpoint, rebuild_simulation, resolve_config, settings, Monitor,
 };
+use softbead_cli::rundir::{self, Series};
 use softbead_cli::series_read::read_series;
 use softbead_cli::CliError;
 use std::convert::Infallible;
@@ -82,8 +82,12 @@ impl Observer for Stepping {
     }
 
     fn stepped(&mut self, run: &Run, row: &SeriesRow) {
-        self.monitor
-            .step(run.step_number(), row.strain, row.deformation, row.theta_deg);
+        self.monitor.step(
+            run.step_number(),
+            row.strain,
+            row.deformation,
+            row.theta_deg,
+        );
     }
 }
 
@@ -150,9 +154,9 @@ impl PySimulation {
         let mut params = parameters(&config).map_err(to_py_error)?;
         let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
         params.dt = dt;
-        let sim = py
-            .detach(|| Simulation::new(params))
-            .map_err(|e| to_py_error(CliError::Failed(format!("setting up the simulation: {e}"))))?;
+        let sim = py.detach(|| Simulation::new(params)).map_err(|e| {
+            to_py_error(CliError::Failed(format!("setting up the simulation: {e}")))
+        })?;
         let mut run_settings = settings(&config, total);
         run_settings.stop_when_steady = false;
         let run = Run::new(

@@ -70,7 +70,10 @@ struct Shared<'a> {
 
 impl Shared<'_> {
     fn say(&self, line: String) {
-        self.lines.lock().expect("no thread panics holding it").push(line);
+        self.lines
+            .lock()
+            .expect("no thread panics holding it")
+            .push(line);
     }
 
     /// Takes cases from the queue until it is empty or the sweep stops.
@@ -202,7 +205,10 @@ pub fn sweep(
                 let ended = shared.ended.load(Ordering::SeqCst);
                 if ended != reported {
                     reported = ended;
-                    monitor.update_position(ended as u64, &format!("{ended} of {} cases", shared.queue.len()));
+                    monitor.update_position(
+                        ended as u64,
+                        &format!("{ended} of {} cases", shared.queue.len()),
+                    );
                 }
                 if all_ended {
                     break;

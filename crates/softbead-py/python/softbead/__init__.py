@@ -77,10 +77,10 @@ def _overrides(settings):
 def _table(columns):
     """A dict of equal-length arrays as a DataFrame when pandas is there."""
     try:
-        import pandas
+        from ._pandas import Table
     except ImportError:
         return columns
-    return pandas.DataFrame(columns)
+    return Table(columns)
 
 
 class Run:
@@ -241,7 +241,7 @@ def sweep(grid, settings=None, jobs=None, out=None, *, progress=True):
         "\n".join(lines) + "\n", sets, out, jobs, make_progress(progress, unit="case")
     )
     try:
-        import pandas
+        from ._pandas import read_csv
     except ImportError:
         return _read_summary_csv(summary_csv)
-    return pandas.read_csv(summary_csv)
+    return read_csv(summary_csv)
