@@ -161,12 +161,7 @@ pub fn sweep(
     let queue: Vec<usize> = states
         .iter()
         .enumerate()
-        .filter(|(_, s)| {
-            matches!(
-                s,
-                CaseState::New | CaseState::Resumable | CaseState::Extend { .. }
-            )
-        })
+        .filter(|(_, s)| s.is_to_run())
         .map(|(i, _)| i)
         .collect();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

@@ -77,12 +77,7 @@ pub fn run_cases(
     let mut queue: std::collections::VecDeque<usize> = states
         .iter()
         .enumerate()
-        .filter(|(_, s)| {
-            matches!(
-                s,
-                CaseState::New | CaseState::Resumable | CaseState::Extend { .. }
-            )
-        })
+        .filter(|(_, s)| s.is_to_run())
         .map(|(i, _)| i)
         .collect();
     let total = queue.len();

@@ -34,6 +34,14 @@ pub enum CaseState {
 }
 
 impl CaseState {
+    /// Whether a sweep session runs the case (new, to resume or to extend).
+    pub fn is_to_run(&self) -> bool {
+        matches!(
+            self,
+            CaseState::New | CaseState::Resumable | CaseState::Extend { .. }
+        )
+    }
+
     /// One word for tables and messages.
     pub fn word(&self) -> &str {
         match self {
