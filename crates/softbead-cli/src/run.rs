@@ -235,6 +235,14 @@ pub trait Monitor {
     fn finish(&self);
 }
 
+/// The line for people of a problem overcome during a step.
+pub fn recovery_note(recovery: &Recovery) -> String {
+    format!(
+        "step {} (strain {}): {}; {}",
+        recovery.step, recovery.strain, recovery.cause, recovery.action
+    )
+}
+
 /// The program's [`Monitor`]: the [`Progress`] bar (or plain lines, or
 /// nothing with `--quiet`) and the SIGINT/SIGTERM handler, installed when
 /// the run starts.
@@ -627,10 +635,7 @@ impl Observer for Session<'_> {
     }
 
     fn recovery(&mut self, recovery: &Recovery) {
-        self.monitor.note(&format!(
-            "step {} (strain {}): {}; {}",
-            recovery.step, recovery.strain, recovery.cause, recovery.action
-        ));
+        self.monitor.note(&recovery_note(recovery));
     }
 
     fn row(&mut self, row: &SeriesRow) -> Result<(), CliError> {

@@ -26,10 +26,12 @@ use softbead::physics::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
 use softbead::run::{
     steps_and_dt, Bookkeeping, Observer, OutputEntry, Outputs, Run, RunError, SeriesRow,
 };
-use softbead::sim::Simulation;
+use softbead::sim::{Recovery, Simulation};
 use softbead_cli::config::Config;
+use softbead_cli::memory;
 use softbead_cli::run::{
-    parameters, read_matching_checkpoint, rebuild_simulation, resolve_config, settings, Monitor,
+    parameters, read_matching_checkpoint, rebuild_simulation, recovery_note, resolve_config,
+    settings, Monitor,
 };
 use softbead_cli::rundir::{self, Series};
 use softbead_cli::series_read::read_series;
@@ -58,6 +60,10 @@ impl Observer for Stepping {
 
     fn stop_requested(&mut self) -> bool {
         self.monitor.stop_requested()
+    }
+
+    fn recovery(&mut self, recovery: &Recovery) {
+        self.monitor.note(&recovery_note(recovery));
     }
 
     fn row(&mut self, _row: &SeriesRow) -> Result<(), Infallible> {
@@ -152,6 +158,8 @@ impl PySimulation {
     fn new(py: Python<'_>, config: Option<PathBuf>, sets: Vec<String>) -> PyResult<Self> {
         let config = resolve_config(config.as_deref(), &sets).map_err(to_py_error)?;
         let mut params = parameters(&config).map_err(to_py_error)?;
+        let estimate = memory::estimate_from_config(&config);
+        memory::check(&config, &estimate, "estimated from the mesh sizes").map_err(to_py_error)?;
         let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
         params.dt = dt;
         let sim = py.detach(|| Simulation::new(params)).map_err(|e| {
