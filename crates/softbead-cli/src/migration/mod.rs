@@ -26,9 +26,9 @@ mod output;
 mod plot;
 
 use crate::config::{KeyValue, Origin, BUILT_IN_SOURCE};
-use crate::sweep::plan::{plan, Plan};
+use crate::sweep::plan::Plan;
 use crate::sweep::spec::{Axis, Base, SlurmOptions, SweepSpec};
-use crate::sweep::{check_cases, prepare, run_plan, states_of};
+use crate::sweep::{case_states, lay_out, plan_cases, run_plan};
 use crate::CliError;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -81,8 +81,7 @@ pub fn run(args: MigrationArgs) -> Result<ExitCode, CliError> {
     let spec = spec_of(&args)?;
     let mut overrides = vec!["run.stop_when_steady=false".to_string()];
     overrides.extend(args.set.iter().cloned());
-    let plan = plan(&spec, &overrides).map_err(|e| CliError::Input(e.to_string()))?;
-    check_cases(&spec.source, &plan)?;
+    let plan = plan_cases(&spec, &overrides)?;
     let window = window_of(&args, &plan)?;
     let stem = args
         .config
@@ -100,12 +99,12 @@ pub fn run(args: MigrationArgs) -> Result<ExitCode, CliError> {
             dir.display()
         )));
     }
-    let states = states_of(&dir, &plan);
+    let states = case_states(&dir, &plan);
     let source = args
         .config
         .clone()
         .unwrap_or_else(|| PathBuf::from(BUILT_IN_SOURCE));
-    let record = prepare(&dir, &plan, &states, &source)?;
+    let record = lay_out(&dir, &plan, &states, &source)?;
     let ran = run_plan(&dir, &plan, &states, &record, args.jobs, args.quiet);
     if let Err(CliError::Input(_)) = ran {
         return ran;
