@@ -126,3 +126,42 @@ fn bad_heights_and_windows_exit_2_and_write_nothing() {
         assert!(!out.exists(), "{args:?} wrote {}", out.display());
     }
 }
+
+#[test]
+fn two_meshes_of_one_height_make_one_row_whose_error_holds_their_scatter() {
+    let out = scratch("migration-seeds").join("m");
+    let o = migration(&out, &["--heights", "0.1", "--seeds", "2"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = rows(&out);
+    assert_eq!(rows.len(), 1);
+    let (_, cases) = sweep_support::summary_csv(&out);
+    assert_eq!(cases.len(), 2, "one case per mesh seed");
+    // The two runs' own velocities, from their series.
+    let v_of = |name: &str| -> f64 {
+        let text = std::fs::read_to_string(out.join(name).join("series.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let (s, y) = (
+            header.iter().position(|h| *h == "strain").unwrap(),
+            header.iter().position(|h| *h == "y_c_over_H").unwrap(),
+        );
+        let pts: Vec<(f64, f64)> = lines
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[s].parse().unwrap(), f[y].parse().unwrap())
+            })
+            .collect();
+        softbead::analysis::migration::fit_velocity(&pts, 0.5, 1.0 + 1e-9)
+            .unwrap()
+            .velocity
+    };
+    let (a, b) = (v_of("initial_y=0.1_seed=1"), v_of("initial_y=0.1_seed=2"));
+    assert_ne!(a, b, "two meshes");
+    let v: f64 = rows[0]["velocity"].parse().unwrap();
+    let e: f64 = rows[0]["velocity_error"].parse().unwrap();
+    assert!((v - 0.5 * (a + b)).abs() < 1e-12 * v.abs().max(1e-12));
+    // error ≥ the standard error of the mean of two: |a − b|/2.
+    assert!(e >= 0.5 * (a - b).abs() * (1.0 - 1e-9), "{e} vs {a}, {b}");
+}
