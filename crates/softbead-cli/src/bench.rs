@@ -215,8 +215,9 @@ fn run_bench(a: RunBenchArgs) -> Result<ExitCode, CliError> {
     }
     let config = bench_config(a.config.as_ref(), "", &a.set)?;
     let (mut sim, setup_s) = start(&config)?;
-    let (max_steps, dt) = run::steps_and_dt(a.max_strain, config.run.dt);
-    sim.params.dt = dt;
+    // Steps of run.dt, the last one reaching past --max-strain if need be.
+    let dt = sim.params.dt;
+    let max_steps = (a.max_strain / dt).ceil() as u64;
     let test = SteadyTest {
         tolerance: config.run.steady_tolerance,
         ..SteadyTest::default()

@@ -2,8 +2,9 @@
 //! library's run driver ([`softbead::run::Run`]) and everything it writes into
 //! the run directory ([`crate::rundir`]), the driver's observer here.
 //!
-//! A run takes `N = round(run.strain / run.dt)` steps of `Δt = run.strain / N`
-//! (so the last step lands on `run.strain`), or stops earlier when steady if
+//! A run takes steps of `run.dt` up to `run.strain`, the last one shorter
+//! when `run.strain` is not a whole number of steps
+//! ([`softbead::run::step_plan`]), or stops earlier when steady if
 //! `run.stop_when_steady`. After every step it appends a row to `series.csv`;
 //! every `run.output_every` strain units (and at the end) it writes the VTU
 //! fields and redraws the plots; every `run.checkpoint_every` steps (and at
@@ -17,7 +18,10 @@
 //! same matrix again, so it repeats the uninterrupted run bit for bit from any
 //! checkpoint: `resume` cuts `series.csv` back to the checkpoint's step and
 //! computes the later steps again. A finished run is resumed from its last
-//! checkpoint in the same way (e.g. to go on to a larger `run.strain`).
+//! checkpoint in the same way (e.g. to go on to a larger `run.strain`); a
+//! checkpoint is never written after a shorter last step (the one before it
+//! is), so a run to any strain resumed to a larger one writes the same
+//! `series.csv` as a straight run to the larger strain.
 //!
 //! **Signals.** On SIGINT or SIGTERM the current step is finished, a
 //! checkpoint of it is written (so no work is lost) and the program exits with
@@ -55,7 +59,7 @@ use softbead::analysis::steady::{SteadyTest, SteadyValues};
 use softbead::fem::stokes_solver::StokesSolverKind;
 use softbead::mesh::mesher::MeshSizes;
 use softbead::physics::giesekus::Giesekus;
-pub use softbead::run::steps_and_dt;
+pub use softbead::run::step_plan;
 use softbead::run::{
     remesh_rate, Bookkeeping, Observer, OutputEntry, Run, RunError, RunSettings, Status,
 };
@@ -117,8 +121,7 @@ pub const RESUMABLE_KEYS: [&str; 8] = [
     "run.max_memory_gb",
 ];
 
-/// The library's parameters for a resolved config (time step still the
-/// config's; see [`steps_and_dt`]).
+/// The library's parameters for a resolved config.
 pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
     // The config's model rules (config::registry) have already checked that
     // the parameters fit the model (mobility 0 for oldroyd-b and ucm, > 0 for
@@ -159,6 +162,16 @@ pub fn parameters(config: &Config) -> Result<Parameters, CliError> {
         liquid_implicit_viscosity: config.solver.liquid_implicit_viscosity,
         ..Parameters::default()
     })
+}
+
+/// gmsh, checked before a run meshes: missing, too old or not runnable is
+/// bad input (exit code 2), with what to install.
+fn check_mesher(params: &Parameters) -> Result<(), CliError> {
+    params
+        .mesher()
+        .check_version()
+        .map(drop)
+        .map_err(|e| CliError::Input(format!("the mesher: {e}")))
 }
 
 /// The steady test of a run with tolerance `tolerance` (`run.steady_tolerance`).
@@ -223,12 +236,13 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
         None => config::resolve(DEFAULT_CASE, BUILT_IN_SOURCE, &args.set),
     }
     .map_err(input)?;
-    let mut params = parameters(&config)?;
+    let params = parameters(&config)?;
+    check_mesher(&params)?;
     let fault_plan = safety::install_fault_plan()?;
     let from_config = memory::estimate_from_config(&config);
     memory::check(&config, &from_config, "estimated from the mesh sizes")?;
-    let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
-    params.dt = dt;
+    let (total, last_step) = step_plan(config.run.strain, config.run.dt);
+    let dt = params.dt;
     let stem = args
         .config
         .as_deref()
@@ -246,11 +260,11 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
             safety::FAULT_ENV
         ));
     }
-    if dt != config.run.dt {
+    if let Some(last) = last_step {
         progress.note(&format!(
-            "note: run.strain = {} is not a whole number of steps of run.dt = {}; taking {total} \
-             steps of {dt}",
-            config.run.strain, config.run.dt
+            "note: run.strain = {} is not a whole number of steps of run.dt = {dt}; the last of \
+             the {total} steps is {last:.6}",
+            config.run.strain
         ));
     }
     let stop = stop_flag(args.quiet);
@@ -300,7 +314,7 @@ pub fn run(args: RunArgs) -> Result<ExitCode, CliError> {
     let series = Series::create(&dir)?;
     let mut run = Run::new(
         sim,
-        settings(&config, total),
+        settings(&config, total, last_step),
         Vec::new(),
         Bookkeeping::new_run(),
         started,
@@ -360,8 +374,8 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
     let config = config::resolve_file(&config_path, &args.set).map_err(input)?;
     let checkpoint = rundir::read_checkpoint(&dir)?;
     let fault_plan = safety::install_fault_plan()?;
-    let mut params = parameters(&config)?;
-    params.dt = checkpoint.params.dt;
+    let params = parameters(&config)?;
+    check_mesher(&params)?;
     if params != checkpoint.params {
         return Err(CliError::Input(format!(
             "{}: the configuration no longer matches the checkpoint's parameters (was the file \
@@ -370,9 +384,11 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         )));
     }
     let dt = params.dt;
-    let total = ((config.run.strain / dt).round() as u64).max(1);
+    let (total, last_step) = step_plan(config.run.strain, dt);
     let start = checkpoint.progress.step;
-    if total < start {
+    // (The checkpoint is on the grid of full steps: with a shorter last step
+    // at `total` it must be before it.)
+    if total < start || (total == start && last_step.is_some()) {
         return Err(CliError::Input(format!(
             "--set run.strain={}: the checkpoint is already at strain {} (step {start}); resume \
              can only go on",
@@ -386,7 +402,7 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
         "softbead resume: {} from step {start} (strain {}) to step {total} (strain {})",
         dir.display(),
         start as f64 * dt,
-        total as f64 * dt
+        config.run.strain
     ));
     if !checkpoint.progress.exact_restart {
         progress.note(
@@ -395,12 +411,11 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
              tolerance, not bit for bit",
         );
     }
-    if (total as f64 * dt - config.run.strain).abs() > 1e-9 * config.run.strain {
+    if let Some(last) = last_step {
         progress.note(&format!(
-            "note: run.strain = {} is not a whole number of steps of {dt}; the run ends at \
-             strain {}",
-            config.run.strain,
-            total as f64 * dt
+            "note: run.strain = {} is not a whole number of steps of run.dt = {dt}; the last of \
+             the {total} steps is {last:.6}",
+            config.run.strain
         ));
     }
     if let Some(plan) = &fault_plan {
@@ -441,7 +456,13 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
             dir.join(rundir::CHECKPOINT_FILE).display()
         ))
     })?;
-    let run = Run::new(sim, settings(&config, total), rows, book, started);
+    let run = Run::new(
+        sim,
+        settings(&config, total, last_step),
+        rows,
+        book,
+        started,
+    );
     rundir::write_indexes(&dir, &run.outputs)?;
     let session = Session {
         outputs: Outputs::new(&dir),
@@ -456,10 +477,12 @@ pub fn resume(args: ResumeArgs) -> Result<ExitCode, CliError> {
     finish(run, session)
 }
 
-/// The run's settings from `[run]`, ending at step `total`.
-fn settings(config: &Config, total: u64) -> RunSettings {
+/// The run's settings from `[run]`, ending at step `total` (of length
+/// `last_step` if shorter than Δt).
+fn settings(config: &Config, total: u64, last_step: Option<f64>) -> RunSettings {
     RunSettings {
         total_steps: total,
+        last_step,
         output_every: config.run.output_every,
         checkpoint_every: u64::from(config.run.checkpoint_every),
         stop_when_steady: config.run.stop_when_steady,
@@ -586,8 +609,8 @@ impl Session {
     fn fail(&mut self, run: &Run, failure: StepFailure) -> Result<ExitCode, CliError> {
         self.progress.finish();
         let from = run.strain();
-        // Strains as step · Δt, one rounding, as in series.csv.
-        let to = failure.step as f64 * failure.dt;
+        // Strains as in series.csv.
+        let to = run.strain_at(failure.step);
         let message = format!(
             "step {} (strain {} to {}) failed: {failure}",
             failure.step, from, to

@@ -452,6 +452,11 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint, CliError> {
         CheckpointError::Io(e) => {
             CliError::Input(format!("{}: not a valid checkpoint: {e}", path.display()))
         }
+        e @ CheckpointError::Version { .. } => CliError::Input(format!(
+            "{}: {e}; start the run again with `softbead run --force --out {}`",
+            path.display(),
+            dir.display()
+        )),
         e => CliError::Input(format!("{}: {e}", path.display())),
     })
 }

@@ -311,6 +311,13 @@ const CASES: &[Case] = &[
         env: &[("SOFTBEAD_INJECT_FAULT", "nan-velocity@3")],
     },
     Case {
+        id: "gmsh_missing",
+        input: "gmsh not installed (not on PATH)",
+        setup: &[],
+        args: &["run"],
+        env: &[("PATH", "/nonexistent")],
+    },
+    Case {
         id: "resume_missing_directory",
         input: "resume: a directory that does not exist",
         setup: &[],
@@ -605,6 +612,7 @@ bad_input_tests!(
     out_not_empty_without_force,
     memory_limit_exceeded,
     bad_fault_plan,
+    gmsh_missing,
     resume_missing_directory,
     resume_a_file,
     resume_not_a_run_directory,

@@ -18,7 +18,8 @@ fn is_png(path: &Path) -> bool {
 fn a_tiny_run_writes_every_file() {
     let dir = scratch("outputs");
     let out = dir.join("tiny");
-    // 0.25 is not a whole number of steps of 0.02: 13 steps of 0.25/13.
+    // 0.25 is not a whole number of steps of 0.02: 12 steps of 0.02 and one
+    // of 0.01.
     let result = run_tiny(&out, &["--set", "run.strain=0.25"]);
     expect_code(&result, 0);
     assert!(result.stdout.is_empty(), "--quiet printed something");
@@ -101,14 +102,13 @@ fn a_tiny_run_writes_every_file() {
         let surface = out.join("fields").join(format!("surface_000{k}.vtu"));
         assert!(read(&surface).contains("Name=\"velocity\""));
     }
-    // At the steps nearest to 0.1 and 0.2 (5 and 10 of 0.25/13), and 0.25.
+    // At 0.1 and 0.2 (steps 5 and 10 of 0.02), and 0.25 (the short step 13).
     let times: Vec<f64> = pvd
         .split("timestep=\"")
         .skip(1)
         .map(|t| t.split('"').next().unwrap().parse().unwrap())
         .collect();
-    let dt = 0.25 / 13.0;
-    assert_eq!(times, vec![5.0 * dt, 10.0 * dt, 13.0 * dt]);
+    assert_eq!(times, vec![5.0 * 0.02, 10.0 * 0.02, 0.25]);
     let surface_pvd = read(&out.join("surface.pvd"));
     assert_eq!(surface_pvd.matches("<DataSet").count(), 3);
 

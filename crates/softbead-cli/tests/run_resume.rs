@@ -265,3 +265,50 @@ fn an_output_due_at_a_remesh_still_has_the_velocity() {
     assert!(velocity.values.iter().any(|&u| u.abs() > 0.5));
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// Issue 22: every step keeps `run.dt`, only the last may be shorter, and no
+/// checkpoint is written after it, so a run to strain 0.5 at Δt 0.04 (12
+/// steps and one of 0.02) resumed to strain 1.0 writes the series of a
+/// straight run to 1.0.
+#[test]
+fn a_run_to_a_strain_off_the_step_grid_resumed_further_repeats_the_straight_run() {
+    let dir = scratch("resume-off-grid");
+    let (straight, resumed) = (dir.join("straight"), dir.join("resumed"));
+    // Checkpoints every 5 steps: the one at step 12 is the one written before
+    // the short step.
+    let with = |strain: &str| -> Vec<String> {
+        ["run.dt=0.04", "run.checkpoint_every=5", strain]
+            .iter()
+            .flat_map(|s| ["--set".to_string(), s.to_string()])
+            .collect()
+    };
+    expect_code(&run_tiny(&straight, &strs(&with("run.strain=1.0"))), 0);
+    let result = run_tiny(&resumed, &strs(&with("run.strain=0.5")));
+    expect_code(&result, 0);
+    let (header, rows) = series_rows(&resumed);
+    assert_eq!(rows.len(), 13);
+    let strain = header.iter().position(|h| h == "strain").unwrap();
+    assert_eq!(rows[12][strain].parse::<f64>().unwrap(), 0.5);
+    let s = summary(&resumed);
+    assert_eq!(s["dt"], 0.04);
+    assert_eq!(s["strain"], 0.5);
+    assert_eq!(s["checkpoint"]["step"], 12);
+
+    let result = softbead()
+        .args(["resume", "--quiet"])
+        .arg(&resumed)
+        .args(["--set", "run.strain=1.0"])
+        .output()
+        .unwrap();
+    expect_code(&result, 0);
+    assert_eq!(
+        read(&straight.join("series.csv")),
+        read(&resumed.join("series.csv"))
+    );
+    assert_eq!(summary(&resumed)["steps"], 25);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+fn strs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}

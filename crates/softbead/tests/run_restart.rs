@@ -1,12 +1,14 @@
 //! The library's run driver ([`softbead::run::Run`]) restarts from its
-//! checkpoint bit for bit, and a checkpoint of another format version is
-//! refused by name. A tiny coarse case, written to memory (no files).
+//! checkpoint bit for bit, a run to a strain off the grid of steps resumed to
+//! a larger one repeats the straight run, and a checkpoint of another format
+//! version is refused by name. A tiny coarse case, written to memory (no
+//! files).
 
 mod common;
 
 use softbead::run::{
-    read_checkpoint, write_checkpoint, Bookkeeping, CheckpointError, Observer, OutputEntry, Run,
-    RunSettings, SeriesRow, Status, CHECKPOINT_VERSION,
+    read_checkpoint, step_plan, write_checkpoint, Bookkeeping, CheckpointError, Observer,
+    OutputEntry, Run, RunSettings, SeriesRow, Status, CHECKPOINT_VERSION, UNVERSIONED_CHECKPOINT,
 };
 use softbead::sim::{Parameters, Simulation};
 use std::time::Instant;
@@ -62,7 +64,17 @@ fn bits(rows: &[SeriesRow]) -> Vec<Vec<u64>> {
 
 /// A run from `book` (and `rows`, the rows up to its step) to `total` steps.
 fn run_from(sim: Simulation, rows: Vec<SeriesRow>, book: Bookkeeping, total: u64) -> (Run, Memory) {
-    let mut run = Run::new(sim, settings(total), rows, book, Instant::now());
+    run_with(sim, rows, book, settings(total))
+}
+
+/// A run from `book` (and `rows`, the rows up to its step) with `settings`.
+fn run_with(
+    sim: Simulation,
+    rows: Vec<SeriesRow>,
+    book: Bookkeeping,
+    settings: RunSettings,
+) -> (Run, Memory) {
+    let mut run = Run::new(sim, settings, rows, book, Instant::now());
     let mut memory = Memory::default();
     if run.step_number() == 0 {
         run.checkpoint(&mut memory).expect("writes to memory");
@@ -102,6 +114,56 @@ fn a_run_restarted_from_its_checkpoint_repeats_the_straight_run_bit_for_bit() {
     assert!(state(&resumed) == state(&straight), "final states differ");
 }
 
+/// The settings of a run to `strain` at the tiny case's Δt.
+fn settings_to(strain: f64) -> RunSettings {
+    let (total_steps, last_step) = step_plan(strain, params().dt);
+    RunSettings {
+        total_steps,
+        last_step,
+        ..settings(total_steps)
+    }
+}
+
+/// Issue 22: Δt is kept for every step, the last one is shorter, and a
+/// resume takes that step again at the full Δt.
+#[test]
+fn a_run_to_a_strain_off_the_step_grid_resumed_further_repeats_the_straight_run() {
+    // Δt 0.04: strain 0.54 is 13 steps and one of 0.02 (checkpoints every two
+    // steps, so the one at step 13 is the one written before the short step).
+    assert_eq!(params().dt, 0.04);
+    let short = settings_to(0.54);
+    assert_eq!(short.total_steps, 14);
+    let sim = Simulation::new(params()).expect("meshes");
+    let (first, memory) = run_with(sim, Vec::new(), Bookkeeping::new_run(), short);
+    assert_eq!(first.strain(), 0.54);
+    assert_eq!(memory.rows.last().map(|r| r.strain), Some(0.54));
+    let steps: Vec<u64> = memory.checkpoints.iter().map(|c| c.0).collect();
+    assert_eq!(
+        steps,
+        vec![0, 2, 4, 6, 8, 10, 12, 13],
+        "no checkpoint after the short step"
+    );
+    assert_eq!(memory.outputs.last(), Some(&0.54));
+
+    let sim = Simulation::new(params()).expect("meshes");
+    let (straight, all) = run_with(sim, Vec::new(), Bookkeeping::new_run(), settings_to(1.0));
+    assert_eq!(straight.step_number(), 25);
+
+    let checkpoint = read_checkpoint(&memory.checkpoints[7].1[..]).expect("reads back");
+    assert_eq!(checkpoint.params.dt, 0.04, "the configured Δt is kept");
+    let book = checkpoint.progress;
+    let mut sim = Simulation::from_state(checkpoint.params, checkpoint.state).expect("rebuilds");
+    sim.times = serde_json::from_value(book.times.clone()).expect("stage times");
+    let (resumed, _) = run_with(sim, memory.rows[..13].to_vec(), book, settings_to(1.0));
+    assert_eq!(bits(resumed.rows()), bits(straight.rows()));
+    assert_eq!(bits(&memory.rows[..13]), bits(&all.rows[..13]));
+    let strains = |o: &[OutputEntry]| o.iter().map(|e| e.strain).collect::<Vec<_>>();
+    assert_eq!(
+        strains(&resumed.outputs.fields),
+        strains(&straight.outputs.fields)
+    );
+}
+
 #[test]
 fn a_checkpoint_of_another_format_version_is_refused_by_name() {
     let sim = Simulation::new(params()).expect("meshes");
@@ -132,13 +194,27 @@ fn a_checkpoint_of_another_format_version_is_refused_by_name() {
         Err(CheckpointError::Version { .. })
     ));
 
-    // A checkpoint without the version fields (today's layout) is read as
-    // the current version.
+    // Version 1, and a checkpoint without the version fields (version 1
+    // too), are refused by name: their Δt may have been shrunk to the strain.
+    doc["version"] = UNVERSIONED_CHECKPOINT.into();
+    let text = serde_json::to_vec(&doc).unwrap();
+    let message = read_checkpoint(&text[..])
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(message.contains("version 1,"), "{message}");
     let map = doc.as_object_mut().unwrap();
     map.remove("format");
     map.remove("version");
     let text = serde_json::to_vec(&doc).unwrap();
-    let checkpoint = read_checkpoint(&text[..]).expect("reads as the current version");
+    let err = read_checkpoint(&text[..]).err().expect("refused");
+    assert!(
+        matches!(err, CheckpointError::Version { found, .. } if found == UNVERSIONED_CHECKPOINT),
+        "{err:?}"
+    );
+
+    // The current version reads back.
+    let checkpoint = read_checkpoint(&bytes[..]).expect("reads");
     assert_eq!(checkpoint.version(), CHECKPOINT_VERSION);
     assert_eq!(checkpoint.state.step, 0);
 

@@ -100,16 +100,19 @@ pub enum RemeshError {
 
 impl RemeshError {
     /// Whether another triangulation (other mesh sizes) may succeed: quality and
-    /// fold failures, and the mesher's; not a missing particle surface or a
-    /// broken mesher contract.
+    /// fold failures, and the mesher's; not a missing particle surface, a
+    /// broken mesher contract, or a mesher missing or too old.
     pub fn is_retryable(&self) -> bool {
-        matches!(
-            self,
-            RemeshError::Mesher(_)
-                | RemeshError::LowQuality { .. }
-                | RemeshError::InvertedCurvedCell { .. }
-                | RemeshError::RepairChangesVolume { .. }
-        )
+        match self {
+            RemeshError::Mesher(e) => !matches!(
+                e,
+                MeshError::ProgramNotFound { .. } | MeshError::ProgramTooOld { .. }
+            ),
+            RemeshError::LowQuality { .. }
+            | RemeshError::InvertedCurvedCell { .. }
+            | RemeshError::RepairChangesVolume { .. } => true,
+            _ => false,
+        }
     }
 }
 

@@ -59,6 +59,10 @@ pub const SIZE_FACTOR: f64 = 0.8;
 /// 56,908 against 56,617).
 pub const HXT_SIZE_FACTOR: f64 = 0.76;
 
+/// The oldest gmsh this mesher works with (its `.geo` features and MSH 2.2
+/// output; the Debian package of Debian 12 is 4.11, of Ubuntu 22.04 4.8).
+pub const MIN_GMSH_VERSION: (u32, u32) = (4, 8);
+
 const GEO_FILE: &str = "domain.geo";
 /// Tag of the first point embedded in the particle (the box corners are 1–8).
 const FIRST_INSIDE_POINT: usize = 1001;
@@ -176,6 +180,23 @@ impl Gmsh {
         Ok(text.trim().to_string())
     }
 
+    /// Checks that the program runs and is at least [`MIN_GMSH_VERSION`];
+    /// returns the version it reports. [`MeshError::ProgramNotFound`] if it
+    /// cannot be run, [`MeshError::ProgramTooOld`] if it is older or reports
+    /// no version.
+    pub fn check_version(&self) -> Result<String, MeshError> {
+        let found = self.version()?;
+        match parse_version(&found) {
+            Some(v) if v >= MIN_GMSH_VERSION => Ok(found),
+            _ => Err(MeshError::ProgramTooOld {
+                program: self.program.clone(),
+                found,
+                required: "4.8",
+                package: "gmsh",
+            }),
+        }
+    }
+
     fn mesh_in(
         &self,
         dir: &Path,
@@ -267,6 +288,17 @@ impl Gmsh {
             }
         }
     }
+}
+
+/// `(major, minor)` of the first word of `text` that starts like a version
+/// number (`4.8.4`, `4.11.1-git-…`).
+fn parse_version(text: &str) -> Option<(u32, u32)> {
+    text.split_whitespace().find_map(|word| {
+        let mut parts = word.split(['.', '-']);
+        let major = parts.next()?.parse().ok()?;
+        let minor = parts.next()?.parse().ok()?;
+        Some((major, minor))
+    })
 }
 
 /// The particle surface as an MSH 2.2 ASCII file: nodes `1..=n` in point order,
@@ -1030,6 +1062,25 @@ mod tests {
         let err = nowhere.mesh(&domain, &good, &sizes).unwrap_err();
         assert!(matches!(err, MeshError::ProgramNotFound { .. }), "{err}");
         assert!(err.to_string().contains("apt-get install gmsh"), "{err}");
+    }
+
+    #[test]
+    fn versions_are_read_and_old_ones_refused() {
+        assert_eq!(parse_version("4.8.4"), Some((4, 8)));
+        assert_eq!(parse_version("4.11.1-git-1a2b\n"), Some((4, 11)));
+        assert_eq!(parse_version("gmsh 3.0.6"), Some((3, 0)));
+        assert_eq!(parse_version("not a version"), None);
+        assert!((4, 11) >= MIN_GMSH_VERSION && (4, 7) < MIN_GMSH_VERSION);
+        let version = Gmsh::default().check_version().expect("gmsh is installed");
+        assert!(parse_version(&version).is_some(), "{version}");
+        let missing = Gmsh {
+            program: PathBuf::from("/nonexistent/gmsh"),
+            ..Gmsh::default()
+        };
+        assert!(matches!(
+            missing.check_version(),
+            Err(MeshError::ProgramNotFound { .. })
+        ));
     }
 
     #[test]

@@ -138,6 +138,24 @@ pub enum MeshError {
         /// The Debian package providing it.
         package: &'static str,
     },
+    /// The external mesher is older than the oldest version this code works
+    /// with (or does not report a version).
+    #[error(
+        "mesher program `{}` reports version {found:?}, but softbead needs {package} {required} \
+         or newer; install it (`apt-get install {package}` on Debian 12, Ubuntu 22.04 or later, \
+         or a release from https://gmsh.info) and put it first on PATH",
+        program.display()
+    )]
+    ProgramTooOld {
+        /// The program that was run.
+        program: PathBuf,
+        /// What it reported as its version.
+        found: String,
+        /// The oldest version that works.
+        required: &'static str,
+        /// The Debian package providing it.
+        package: &'static str,
+    },
     /// The external mesher ran but failed.
     #[error("`{}` failed ({status}); last lines of its output:\n{output_tail}", program.display())]
     MesherFailed {

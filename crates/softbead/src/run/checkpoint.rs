@@ -5,8 +5,16 @@
 //! [`write_checkpoint`] and [`read_checkpoint`] work over any
 //! [`Write`]/[`Read`]. A checkpoint of another format version is refused with
 //! a [`CheckpointError::Version`] that names both versions; a checkpoint
-//! without the `format` and `version` fields is read as the current version
-//! (its layout is checked by the parse itself).
+//! without the `format` and `version` fields predates them and is version 1.
+//!
+//! Versions:
+//! - 1: `params.dt` is the step the run took, which was shrunk to
+//!   `strain / round(strain / run.dt)` when the strain was not a whole number
+//!   of steps of `run.dt`.
+//! - 2: `params.dt` is always the configured step; only a run's last step may
+//!   be shorter, and no checkpoint is written after it (a resume takes it
+//!   again at the full Δt). A version-1 checkpoint would go on with its shrunk
+//!   step, so it is refused.
 
 use crate::sim::{Parameters, Recovery, State};
 use serde::{Deserialize, Serialize};
@@ -14,8 +22,12 @@ use std::io::{self, Read, Write};
 
 /// Tag of the checkpoint format.
 pub const CHECKPOINT_FORMAT: &str = "softbead-checkpoint";
-/// Version of the checkpoint format this library writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+/// Version of the checkpoint format this library writes and reads (module
+/// docs).
+pub const CHECKPOINT_VERSION: u32 = 2;
+
+/// The version of a checkpoint written before checkpoints carried one.
+pub const UNVERSIONED_CHECKPOINT: u32 = 1;
 
 /// One `.pvd` entry as stored in a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,8 +101,8 @@ fn current_format() -> String {
     CHECKPOINT_FORMAT.to_string()
 }
 
-fn current_version() -> u32 {
-    CHECKPOINT_VERSION
+fn unversioned() -> u32 {
+    UNVERSIONED_CHECKPOINT
 }
 
 /// The format tag and version, read first (so that a checkpoint of another
@@ -99,7 +111,7 @@ fn current_version() -> u32 {
 struct Header {
     #[serde(default = "current_format")]
     format: String,
-    #[serde(default = "current_version")]
+    #[serde(default = "unversioned")]
     version: u32,
 }
 
@@ -108,7 +120,7 @@ struct Header {
 pub struct Checkpoint {
     #[serde(default = "current_format")]
     format: String,
-    #[serde(default = "current_version")]
+    #[serde(default = "unversioned")]
     version: u32,
     /// The writers' bookkeeping.
     pub progress: Bookkeeping,
@@ -119,7 +131,7 @@ pub struct Checkpoint {
 }
 
 impl Checkpoint {
-    /// The format version (the current one for a checkpoint without the field).
+    /// The format version.
     pub fn version(&self) -> u32 {
         self.version
     }

@@ -2,9 +2,10 @@
 //! ([`checkpoint`]), the row it records per step ([`SeriesRow`]) and the
 //! warning of a busy remesh rate ([`remesh_rate`]).
 //!
-//! A run takes `N = round(strain / dt)` steps of `Δt = strain / N`
-//! ([`steps_and_dt`], so the last step lands on the strain), or stops earlier
-//! when steady if [`RunSettings::stop_when_steady`]. After every step it hands
+//! A run takes steps of the configured Δt up to its strain; only its last
+//! step may be shorter, to land on a strain that is not a whole number of
+//! steps ([`step_plan`]). It stops earlier when steady if
+//! [`RunSettings::stop_when_steady`]. After every step it hands
 //! the step's row to its [`Observer`]; every `output_every` strain units (and
 //! at the end) it asks for an output; every `checkpoint_every` steps for a
 //! checkpoint. An output due at a step that ended in a remesh waits one step,
@@ -13,6 +14,12 @@
 //! **Restarts are exact**: a [`Run`] rebuilt from a checkpoint
 //! ([`Run::new`] with the checkpoint's [`Bookkeeping`] and the rows up to its
 //! step) repeats the uninterrupted run bit for bit.
+//!
+//! **A resume equals a straight run, for any strain**: a checkpoint is only
+//! ever written on the grid of full steps. Before a shorter last step the
+//! run writes one (if the last is older), and none after it, so a run
+//! resumed to a larger strain takes that step again at the full Δt and goes
+//! on exactly as a straight run to the larger strain.
 //!
 //! The observer does the writing (files, progress, plots); the library writes
 //! nothing itself, so a run can be driven from any program.
@@ -23,7 +30,7 @@ mod series;
 
 pub use checkpoint::{
     read_checkpoint, write_checkpoint, Bookkeeping, Checkpoint, CheckpointError, OutputEntry,
-    CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
+    CHECKPOINT_FORMAT, CHECKPOINT_VERSION, UNVERSIONED_CHECKPOINT,
 };
 pub use series::{SeriesRow, SERIES_COLUMNS};
 
@@ -31,11 +38,26 @@ use crate::analysis::steady::{Sample, SteadyTest, SteadyValues};
 use crate::sim::{Recovery, SafetyPolicy, Simulation, StepFailure, StepReport};
 use std::time::Instant;
 
-/// `N = round(strain/dt)` (at least 1) and the step `strain/N` that ends on
-/// `strain` (equal to `dt` whenever `strain` is a whole multiple of it).
-pub fn steps_and_dt(strain: f64, dt: f64) -> (u64, f64) {
-    let n = ((strain / dt).round() as u64).max(1);
-    (n, strain / n as f64)
+/// A remainder of the strain below this fraction of Δt is no step: the run
+/// ends within it of the strain asked for.
+const WHOLE_STEP_TOLERANCE: f64 = 1e-6;
+
+/// The steps of a run to `strain` at the step `dt`: `N` steps in all, the
+/// first `N − 1` (or all) of `dt`, and the length of the last one when it is
+/// shorter (`strain` not a whole number of steps; the remainder, exact in
+/// floating point, so that `(N − 1)·dt + last` is `strain`).
+pub fn step_plan(strain: f64, dt: f64) -> (u64, Option<f64>) {
+    let whole = (strain / dt).round();
+    if whole >= 1.0 && (whole * dt - strain).abs() <= WHOLE_STEP_TOLERANCE * dt {
+        return (whole as u64, None);
+    }
+    let full = (strain / dt).floor().max(0.0);
+    let last = strain - full * dt;
+    if last <= WHOLE_STEP_TOLERANCE * dt && full >= 1.0 {
+        (full as u64, None)
+    } else {
+        (full as u64 + 1, Some(last))
+    }
 }
 
 /// Whether step `s` (of `dt`) is one of the outputs every `output_every`:
@@ -89,6 +111,10 @@ impl Status {
 pub struct RunSettings {
     /// The step at which the run ends.
     pub total_steps: u64,
+    /// The length of the last step when it is shorter than Δt (a strain that
+    /// is not a whole number of steps; [`step_plan`]); `None` when every step
+    /// is of Δt.
+    pub last_step: Option<f64>,
     /// Strain between outputs.
     pub output_every: f64,
     /// Steps between checkpoints (at least 1).
@@ -226,10 +252,27 @@ impl Run {
         self.completed
     }
 
-    /// Strain of the last completed step, `step · Δt` (one rounding, the
-    /// same in a resumed run).
+    /// Strain of the last completed step ([`Self::strain_at`]).
     pub fn strain(&self) -> f64 {
-        self.completed as f64 * self.sim.params.dt
+        self.strain_at(self.completed)
+    }
+
+    /// Strain at the end of step `step`: `step · Δt` (one rounding, the same
+    /// in a resumed run), or `(step − 1) · Δt` plus the last step's length for
+    /// a shorter last step.
+    pub fn strain_at(&self, step: u64) -> f64 {
+        let dt = self.sim.params.dt;
+        match self.short_step(step) {
+            Some(last) => (step - 1) as f64 * dt + last,
+            None => step as f64 * dt,
+        }
+    }
+
+    /// The length of step `step` if it is the run's shorter last step.
+    fn short_step(&self, step: u64) -> Option<f64> {
+        self.settings
+            .last_step
+            .filter(|_| step == self.settings.total_steps)
     }
 
     /// Wall-clock seconds of all sessions so far.
@@ -327,7 +370,16 @@ impl Run {
     /// One step with its writing: the row, the warnings, the steady test,
     /// an output and a checkpoint when due.
     fn step<O: Observer>(&mut self, observer: &mut O) -> Result<(), RunError<O::Error>> {
-        let report = match self.sim.safe_step(&self.settings.policy) {
+        let short = self.short_step(self.step_number() + 1);
+        let configured = self.sim.params.dt;
+        if let Some(last) = short {
+            // Never continued from (no checkpoint after it): the Δt of every
+            // later step, and of the parameters kept, is the configured one.
+            self.sim.params.dt = last;
+        }
+        let result = self.sim.safe_step(&self.settings.policy);
+        self.sim.params.dt = configured;
+        let report = match result {
             Ok(r) => {
                 for recovery in &r.recoveries {
                     observer.recovery(recovery);
@@ -369,7 +421,7 @@ impl Run {
                 self.output(observer).map_err(RunError::Observer)?;
             }
         }
-        if s % self.settings.checkpoint_every == 0 {
+        if s % self.settings.checkpoint_every == 0 && short.is_none() {
             self.checkpoint(observer).map_err(RunError::Observer)?;
         }
         observer.stepped(self, &row);
@@ -391,6 +443,12 @@ impl Run {
             if observer.stop_requested() {
                 status = Status::Interrupted;
                 break;
+            }
+            let s = self.step_number();
+            if self.short_step(s + 1).is_some() && self.last_checkpoint.0 != s {
+                // The last full step's checkpoint, which a resume to a
+                // larger strain continues from.
+                self.checkpoint(observer).map_err(RunError::Observer)?;
             }
             self.step(observer)?;
         }
@@ -419,13 +477,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn steps_end_on_the_strain() {
-        assert_eq!(steps_and_dt(10.0, 0.02), (500, 0.02));
-        assert_eq!(steps_and_dt(0.2, 0.02), (10, 0.02));
-        assert_eq!(steps_and_dt(0.1, 0.02), (5, 0.02));
-        let (n, dt) = steps_and_dt(0.25, 0.02);
+    fn steps_keep_the_time_step_and_the_last_one_ends_on_the_strain() {
+        assert_eq!(step_plan(10.0, 0.02), (500, None));
+        assert_eq!(step_plan(0.2, 0.02), (10, None));
+        assert_eq!(step_plan(0.1, 0.02), (5, None));
+        assert_eq!(step_plan(23.0 * 0.02, 0.02), (23, None));
+        let (n, last) = step_plan(0.25, 0.02);
         assert_eq!(n, 13);
-        assert!((n as f64 * dt - 0.25).abs() < 1e-15);
+        let last = last.expect("a shorter last step");
+        assert_eq!(12.0 * 0.02 + last, 0.25);
+        let (n, last) = step_plan(0.5, 0.04);
+        assert_eq!(n, 13);
+        assert_eq!(12.0 * 0.04 + last.unwrap(), 0.5);
+        // Shorter than one step.
+        assert_eq!(step_plan(0.01, 0.04), (1, Some(0.01)));
     }
 
     #[test]

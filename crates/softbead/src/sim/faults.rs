@@ -22,6 +22,7 @@
 //! | `invert-cell` | after the step, one interior vertex of the liquid is reflected through a face, inverting its cells | inverted-element check, remesh |
 //! | `volume-drift` | after the step, the particle surface is scaled by 1.02 about its centroid (+6 % volume) | volume-drift check, stop |
 //! | `nan-c` | after the step, one value of the viscoelastic liquid's ln C becomes NaN (no effect for a Newtonian liquid) | non-finite state check, retry |
+//! | `mesher-failure` | an attempt of a remesh during the step fails as if gmsh had failed (`times=K`: the first `K` attempts) | the remesh's further attempts, their log |
 //!
 //! The library never reads the environment: the program installs a plan with
 //! [`install`] (the `softbead` binary reads `SOFTBEAD_INJECT_FAULT`). The plan
@@ -50,10 +51,12 @@ pub enum FaultKind {
     VolumeDrift,
     /// A NaN in the liquid's log-conformation after the step.
     NanC,
+    /// A remesh attempt fails as the mesher would.
+    MesherFailure,
 }
 
 /// Every kind, with its name in a plan.
-pub const FAULT_KINDS: [(FaultKind, &str); 7] = [
+pub const FAULT_KINDS: [(FaultKind, &str); 8] = [
     (FaultKind::NanVelocity, "nan-velocity"),
     (FaultKind::SolverFailure, "solver-failure"),
     (FaultKind::NanB, "nan-b"),
@@ -61,6 +64,7 @@ pub const FAULT_KINDS: [(FaultKind, &str); 7] = [
     (FaultKind::InvertCell, "invert-cell"),
     (FaultKind::VolumeDrift, "volume-drift"),
     (FaultKind::NanC, "nan-c"),
+    (FaultKind::MesherFailure, "mesher-failure"),
 ];
 
 impl FaultKind {

@@ -874,13 +874,12 @@ impl Simulation {
             // surface will have moved a little, and the mesher makes another
             // triangulation).
             Err(SimulationError::Remesh(e)) if e.is_retryable() => {
-                if crate::ale::trace_remesh() {
-                    log::info!(
-                        "remesh trace: step {}: remesh deferred ({e}); the current mesh is \
-                         still above the floor",
-                        self.state.step
-                    );
-                }
+                log::warn!(
+                    "remesh at step {}: every attempt failed ({e}); the current mesh is still \
+                     above the quality floor, so the run goes on with it and remeshes after \
+                     the next step",
+                    self.state.step
+                );
                 Ok(false)
             }
             Err(e) => Err(e),
@@ -918,12 +917,29 @@ impl Simulation {
                 volume_algorithm,
                 ..self.params.mesher()
             };
-            match crate::ale::remesh::remesh(
-                &self.state.mesh,
-                &mesher,
-                &sizes,
-                quality_factor * self.params.min_quality,
-            ) {
+            let outcome = if super::faults::fires(super::faults::FaultKind::MesherFailure) {
+                Err(injected_mesher_failure(&mesher))
+            } else {
+                crate::ale::remesh::remesh(
+                    &self.state.mesh,
+                    &mesher,
+                    &sizes,
+                    quality_factor * self.params.min_quality,
+                )
+            };
+            let what = format!(
+                "remesh at step {}: attempt {} of {} ({volume_algorithm:?}, particle size \
+                 x{size_factor}, quality floor x{quality_factor})",
+                self.state.step,
+                attempt + 1,
+                REMESH_ATTEMPTS.len()
+            );
+            if let Err(e) = &outcome {
+                log::warn!("{what} failed: {e}");
+            } else if attempt > 0 {
+                log::info!("{what} succeeded");
+            }
+            match outcome {
                 Ok(r) => {
                     let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
                     if crate::ale::trace_remesh() && det_j < good_det_j {
@@ -1189,6 +1205,15 @@ fn subdomain_node_value<const N: usize>(
         let (va, vb) = (at(a)?, at(b)?);
         Some(std::array::from_fn(|k| 0.5 * (va[k] + vb[k])))
     }
+}
+
+/// The error of a remesh attempt that the `mesher-failure` fault makes fail.
+fn injected_mesher_failure(mesher: &Gmsh) -> crate::ale::remesh::RemeshError {
+    crate::ale::remesh::RemeshError::Mesher(MeshError::MesherFailed {
+        program: mesher.program.clone(),
+        status: "injected fault (mesher-failure)".to_string(),
+        output_tail: String::new(),
+    })
 }
 
 /// The lowest radius ratio ever accepted: that of a fresh mesh on the last remesh

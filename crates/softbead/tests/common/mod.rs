@@ -29,11 +29,12 @@ pub fn tiny_case() -> Parameters {
     }
 }
 
-/// `total_steps` steps, an output every `output_every`, a checkpoint every two
-/// steps, no steady stop, the default safety policy.
+/// `total_steps` steps of Δt, an output every `output_every`, a checkpoint
+/// every two steps, no steady stop, the default safety policy.
 pub fn run_settings(total_steps: u64, output_every: f64) -> RunSettings {
     RunSettings {
         total_steps,
+        last_step: None,
         output_every,
         checkpoint_every: 2,
         stop_when_steady: false,
