@@ -106,7 +106,7 @@ pub enum VolumeAlgorithm {
     /// flattened ellipsoid of the edge-removal test; at Ca 0.5, confinement 0.7
     /// no fresh mesh refused by the quality check in 75 steps, against 22), so a
     /// remesh that the Delaunay mesh fails tries it next
-    /// (`REMESH_ATTEMPTS` in `sim/step.rs`).
+    /// (`REMESH_ATTEMPTS` in `sim/remesh.rs`).
     Hxt,
 }
 

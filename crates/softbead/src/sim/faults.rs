@@ -30,7 +30,15 @@
 //! Steps are numbered from 1, as in `series.csv`; the step being attempted is
 //! set by [`super::safety`] with [`set_current_step`] (substeps of a retried
 //! step count as that step).
+//!
+//! The faults that corrupt a finished step (`nan-b`, `indefinite-b`, `nan-c`,
+//! `invert-cell`, `volume-drift`) are applied here, by
+//! `Simulation::inject_after_step`; the others fire at their hooks in the
+//! step (`nan-velocity`, `solver-failure`: `sim/step.rs` and
+//! [`super::safety`]; `mesher-failure`: `sim/remesh.rs`).
 
+use super::{Simulation, State};
+use crate::mesh::{signed_volume, Subdomain, TET_FACES};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
@@ -181,6 +189,88 @@ pub fn corrupt_stokes_solution(x: &mut [f64]) {
     if !x.is_empty() && fires(FaultKind::NanVelocity) {
         x[x.len() / 2] = f64::NAN;
     }
+}
+
+impl Simulation {
+    /// Applies the faults planned after the current step; whether the
+    /// particle surface moved (the shape must be measured again).
+    pub(super) fn inject_after_step(&mut self) -> bool {
+        let b = &mut self.state.left_cauchy_green;
+        if !b.is_empty() && fires(FaultKind::NanB) {
+            b[0][0] = f64::NAN;
+        }
+        if !b.is_empty() && fires(FaultKind::IndefiniteB) {
+            b[0] = [-0.5, 1.0, 1.0, 0.0, 0.0, 0.0];
+        }
+        let psi = &mut self.state.matrix_log_conformation;
+        if !psi.is_empty() && fires(FaultKind::NanC) {
+            psi[0][3] = f64::NAN;
+        }
+        if fires(FaultKind::InvertCell) {
+            invert_an_interior_cell(&mut self.state);
+        }
+        if fires(FaultKind::VolumeDrift) {
+            self.scale_particle_surface(1.02);
+            return true;
+        }
+        false
+    }
+
+    /// Moves the particle surface nodes away from the centroid by `factor`.
+    fn scale_particle_surface(&mut self, factor: f64) {
+        let centre = self.shape().centroid;
+        let mesh = &mut self.state.mesh;
+        let mut nodes: Vec<u32> = mesh
+            .interface_faces()
+            .iter()
+            .flat_map(|f| mesh.face_nodes(f))
+            .collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        for n in nodes {
+            let p = mesh.node_mut(n);
+            for a in 0..3 {
+                p[a] = centre[a] + factor * (p[a] - centre[a]);
+            }
+        }
+    }
+}
+
+/// Reflects the first interior vertex of the liquid (away from the box faces
+/// and the particle) through the opposite face of one of its cells, which
+/// inverts that cell. For fault injection only.
+fn invert_an_interior_cell(state: &mut State) {
+    let lin = &state.mesh.linear;
+    let (lo, hi, tol) = (lin.domain.min(), lin.domain.max(), 1e-6);
+    let mut touches_particle = vec![false; lin.num_vertices()];
+    for (cell, s) in lin.cells.iter().zip(&lin.cell_subdomain) {
+        if *s == Subdomain::Particle {
+            for &v in cell {
+                touches_particle[v as usize] = true;
+            }
+        }
+    }
+    let interior = |v: usize| {
+        let p = lin.vertices[v];
+        !touches_particle[v] && (0..3).all(|a| p[a] > lo[a] + tol && p[a] < hi[a] - tol)
+    };
+    let Some((cell, k)) = lin.cells.iter().enumerate().find_map(|(c, cell)| {
+        cell.iter()
+            .position(|&v| interior(v as usize))
+            .map(|k| (c, k))
+    }) else {
+        return;
+    };
+    let v = lin.cells[cell][k];
+    let p = lin.cell_points(cell);
+    let [i, j, l] = TET_FACES[k];
+    let (a, b, c) = (p[i], p[j], p[l]);
+    let n = crate::mesh::cross(crate::mesh::sub(b, a), crate::mesh::sub(c, a));
+    let nn = crate::mesh::dot(n, n);
+    let d = crate::mesh::dot(crate::mesh::sub(p[k], a), n) / nn;
+    let reflected: [f64; 3] = std::array::from_fn(|m| p[k][m] - 2.0 * d * n[m]);
+    debug_assert!(signed_volume(p[0], p[1], p[2], p[3]) != 0.0);
+    *state.mesh.node_mut(v) = reflected;
 }
 
 #[cfg(test)]

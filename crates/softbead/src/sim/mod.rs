@@ -28,13 +28,28 @@
 //! stiffness); step 2 projects `G` on the matrix too; step 4 transports the
 //! log-conformation `Ψ` along `u − u_m` with the same SUPG operator and then
 //! integrates the local Fattal–Kupferman equation with `Gⁿ⁺¹` held constant.
+//!
+//! The files: `simulation.rs` (the [`Simulation`] object and how it is made,
+//! from a mesh or a saved state), `mesh_data.rs` (what is derived from one
+//! mesh and rebuilt at a remesh), `step.rs` (the step, its stages as
+//! methods), `remesh.rs` (when and how the mesh is rebuilt, the fields
+//! transferred), `output.rs` (spaces, shape, stresses and nodal values for
+//! the writers), `trace.rs` (a diagnostic of the remesh trace), [`safety`]
+//! (the checks and retries of every step) and [`faults`] (fault injection).
 
 pub mod faults;
+mod mesh_data;
+mod output;
+mod remesh;
 pub mod safety;
+mod simulation;
 mod step;
+mod trace;
 
+pub use remesh::{quality_floor, REMESH_ATTEMPTS, REMESH_HYSTERESIS};
 pub use safety::{Cause, Recovery, SafeStep, SafetyPolicy, StepFailure};
-pub use step::{Simulation, SimulationError, StageTimes, StepReport};
+pub use simulation::{Simulation, SimulationError, StageTimes, StepReport};
+pub use step::{ITERATIVE_RENEW_EVERY, STARTUP_STRAIN, STARTUP_SUBSTEPS};
 
 use crate::fem::stokes_solver::{SolverMemory, StokesSolverKind};
 use crate::fem::transport::SupgParameter;

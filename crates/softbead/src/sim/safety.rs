@@ -35,7 +35,6 @@
 use super::faults::{self, FaultKind};
 use super::{Simulation, SimulationError, State, StepReport};
 use crate::ale::remesh::mesh_health;
-use crate::mesh::{signed_volume, Subdomain, TET_FACES};
 use crate::physics::tensor::sym_min_eigenvalue;
 use std::fmt;
 
@@ -231,23 +230,13 @@ impl Simulation {
         let configured = self.params.clone();
         for k in 1..=policy.max_dt_halvings.min(20) {
             let n = 1u64 << k;
-            let mut params = configured.clone();
-            params.dt = configured.dt / n as f64;
-            let mut sub = match Simulation::from_state(params, saved.clone()) {
+            let (mut sub, outcome) = match self.substeps(&saved, n, step, policy, &mut recoveries) {
                 Ok(s) => s,
                 Err(e) => {
                     failure.retries.push((n, Cause::from_error(e)));
                     break;
                 }
             };
-            sub.times = self.times;
-            let mut outcome = sub.checked_step(step, policy, &mut recoveries);
-            for _ in 1..n {
-                if outcome.is_err() {
-                    break;
-                }
-                outcome = sub.checked_step(step, policy, &mut recoveries);
-            }
             match outcome {
                 Ok(report) => {
                     // Back on the configured time grid and step.
@@ -294,6 +283,31 @@ impl Simulation {
             }
         }
         Err(failure)
+    }
+
+    /// A simulation rebuilt from `saved` for steps of `Δt/n`, with the outcome
+    /// of `n` such steps (counted as step `step`; they stop at the first that
+    /// fails); an error if it cannot be rebuilt.
+    fn substeps(
+        &self,
+        saved: &State,
+        n: u64,
+        step: u64,
+        policy: &SafetyPolicy,
+        recoveries: &mut Vec<Recovery>,
+    ) -> Result<(Simulation, Result<StepReport, Cause>), SimulationError> {
+        let mut params = self.params.clone();
+        params.dt = self.params.dt / n as f64;
+        let mut sub = Simulation::from_state(params, saved.clone())?;
+        sub.times = self.times;
+        let mut outcome = sub.checked_step(step, policy, recoveries);
+        for _ in 1..n {
+            if outcome.is_err() {
+                break;
+            }
+            outcome = sub.checked_step(step, policy, recoveries);
+        }
+        Ok((sub, outcome))
     }
 
     /// One step of the current Δt, counted as step `step`, with the injected
@@ -349,49 +363,6 @@ impl Simulation {
             });
         }
         Ok(report)
-    }
-
-    /// Applies the faults planned after the current step; whether the
-    /// particle surface moved (the shape must be measured again).
-    fn inject_after_step(&mut self) -> bool {
-        let b = &mut self.state.left_cauchy_green;
-        if !b.is_empty() && faults::fires(FaultKind::NanB) {
-            b[0][0] = f64::NAN;
-        }
-        if !b.is_empty() && faults::fires(FaultKind::IndefiniteB) {
-            b[0] = [-0.5, 1.0, 1.0, 0.0, 0.0, 0.0];
-        }
-        let psi = &mut self.state.matrix_log_conformation;
-        if !psi.is_empty() && faults::fires(FaultKind::NanC) {
-            psi[0][3] = f64::NAN;
-        }
-        if faults::fires(FaultKind::InvertCell) {
-            invert_an_interior_cell(&mut self.state);
-        }
-        if faults::fires(FaultKind::VolumeDrift) {
-            self.scale_particle_surface(1.02);
-            return true;
-        }
-        false
-    }
-
-    /// Moves the particle surface nodes away from the centroid by `factor`.
-    fn scale_particle_surface(&mut self, factor: f64) {
-        let centre = self.shape().centroid;
-        let mesh = &mut self.state.mesh;
-        let mut nodes: Vec<u32> = mesh
-            .interface_faces()
-            .iter()
-            .flat_map(|f| mesh.face_nodes(f))
-            .collect();
-        nodes.sort_unstable();
-        nodes.dedup();
-        for n in nodes {
-            let p = mesh.node_mut(n);
-            for a in 0..3 {
-                p[a] = centre[a] + factor * (p[a] - centre[a]);
-            }
-        }
     }
 
     fn check_finite(&self) -> Result<(), Cause> {
@@ -491,43 +462,6 @@ impl Simulation {
         }
         Ok(())
     }
-}
-
-/// Reflects the first interior vertex of the liquid (away from the box faces
-/// and the particle) through the opposite face of one of its cells, which
-/// inverts that cell. For fault injection only.
-fn invert_an_interior_cell(state: &mut State) {
-    let lin = &state.mesh.linear;
-    let (lo, hi, tol) = (lin.domain.min(), lin.domain.max(), 1e-6);
-    let mut touches_particle = vec![false; lin.num_vertices()];
-    for (cell, s) in lin.cells.iter().zip(&lin.cell_subdomain) {
-        if *s == Subdomain::Particle {
-            for &v in cell {
-                touches_particle[v as usize] = true;
-            }
-        }
-    }
-    let interior = |v: usize| {
-        let p = lin.vertices[v];
-        !touches_particle[v] && (0..3).all(|a| p[a] > lo[a] + tol && p[a] < hi[a] - tol)
-    };
-    let Some((cell, k)) = lin.cells.iter().enumerate().find_map(|(c, cell)| {
-        cell.iter()
-            .position(|&v| interior(v as usize))
-            .map(|k| (c, k))
-    }) else {
-        return;
-    };
-    let v = lin.cells[cell][k];
-    let p = lin.cell_points(cell);
-    let [i, j, l] = TET_FACES[k];
-    let (a, b, c) = (p[i], p[j], p[l]);
-    let n = crate::mesh::cross(crate::mesh::sub(b, a), crate::mesh::sub(c, a));
-    let nn = crate::mesh::dot(n, n);
-    let d = crate::mesh::dot(crate::mesh::sub(p[k], a), n) / nn;
-    let reflected: [f64; 3] = std::array::from_fn(|m| p[k][m] - 2.0 * d * n[m]);
-    debug_assert!(signed_volume(p[0], p[1], p[2], p[3]) != 0.0);
-    *state.mesh.node_mut(v) = reflected;
 }
 
 #[cfg(test)]

@@ -1,0 +1,270 @@
+//! Remesh orchestration: when to rebuild the mesh (the triggers and their
+//! hysteresis), the successive attempts of the mesher, each logged, and the
+//! transfer of the fields onto the new mesh.
+
+use super::mesh_data::{flatten, unflatten, MeshData};
+use super::simulation::{Simulation, SimulationError};
+use super::Parameters;
+use crate::ale::remesh::{MeshHealth, RemeshError, Remeshed};
+use crate::ale::transfer::{TransferOptions, TransferPlan};
+use crate::fem::subdomain::SubdomainSpace;
+use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
+use crate::mesh::mesher::MeshError;
+use crate::mesh::periodic::PeriodicMap;
+use crate::mesh::{QuadraticMesh, Subdomain};
+use std::time::Instant;
+
+/// Fraction of a fresh mesh's smallest radius ratio below which it is rebuilt
+/// (when that is below `remesh_quality`).
+pub const REMESH_HYSTERESIS: f64 = 0.6;
+
+/// The successive attempts of a remesh: gmsh's volume algorithm, and factors on
+/// the particle mesh size and on `min_quality`. HXT comes second: where the
+/// Delaunay mesh of a thin rim fails the quality check, HXT's usually passes.
+pub const REMESH_ATTEMPTS: [(VolumeAlgorithm, f64, f64); 5] = [
+    (VolumeAlgorithm::Delaunay, 1.0, 1.0),
+    (VolumeAlgorithm::Hxt, 1.0, 1.0),
+    (VolumeAlgorithm::Delaunay, 0.9, 1.0),
+    (VolumeAlgorithm::Delaunay, 1.1, 1.0),
+    (VolumeAlgorithm::Hxt, 1.0, 0.2),
+];
+
+/// At a remesh, new particle vertices may lie this fraction of the particle mesh
+/// size outside the old particle and still take the closest old value (the
+/// surface remesh and the fold repair move the surface by much less).
+const SURFACE_SLACK: f64 = 0.25;
+
+impl Simulation {
+    /// Rebuilds the mesh around the current particle surface when the quality
+    /// has dropped below `remesh_quality`, transferring `B` and `G`. For the
+    /// straight cells the trigger is the smaller of `remesh_quality` and
+    /// [`REMESH_HYSTERESIS`] times the mesh's radius ratio when it was made: a
+    /// fresh mesh that starts near the threshold is not rebuilt within a few steps.
+    /// The curved cells' `det J / mean det J` has the same hysteresis on its value
+    /// at the last remesh (a fresh mesh against a strongly curved surface may start
+    /// at 0.05–0.15, the floor of the fold repair; without it such a mesh was
+    /// rebuilt at every step). The mesh is also rebuilt when the particle surface has an edge grown too
+    /// long or too curved for the target size
+    /// ([`crate::ale::surface_remesh::needs_remesh`]).
+    ///
+    /// `health` is the current mesh's ([`crate::ale::remesh::mesh_health`]), which
+    /// the step has already checked to be usable for the next one.
+    pub(super) fn remesh_if_needed(
+        &mut self,
+        health: &MeshHealth,
+    ) -> Result<bool, SimulationError> {
+        let q = self.params.remesh_quality;
+        let ratio_trigger = q.min(REMESH_HYSTERESIS * self.data.fresh_radius_ratio);
+        let det_j_trigger = self
+            .state
+            .fresh_relative_det_j
+            .map_or(q, |fresh| q.min(REMESH_HYSTERESIS * fresh));
+        let cells = (!health.meets(ratio_trigger, det_j_trigger)).then_some(health);
+        let surface = if cells.is_some() {
+            None
+        } else {
+            let h = self.params.mesh.at_particle;
+            crate::ale::surface_remesh::needs_remesh(&self.surface_triangles(), h)
+        };
+        if cells.is_none() && surface.is_none() {
+            return Ok(false);
+        }
+        if crate::ale::trace_remesh() {
+            log::info!(
+                "remesh trace: step {}: cells {cells:?} (triggers: radius ratio \
+                 {ratio_trigger:.4}, det J ratio {det_j_trigger:.4}), surface {surface:?}",
+                self.state.step
+            );
+        }
+        match self.remesh() {
+            Ok(()) => Ok(true),
+            // Every attempt failed, but the moving mesh is still usable (the step
+            // checked it): keep it for the next step and try again after it (the
+            // surface will have moved a little, and the mesher makes another
+            // triangulation).
+            Err(SimulationError::Remesh(e)) if e.is_retryable() => {
+                log::warn!(
+                    "remesh at step {}: every attempt failed ({e}); the current mesh is still \
+                     above the quality floor, so the run goes on with it and remeshes after \
+                     the next step",
+                    self.state.step
+                );
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// [`quality_floor`] of this simulation's parameters.
+    pub fn quality_floor(&self) -> f64 {
+        quality_floor(&self.params)
+    }
+
+    /// Rebuilds the mesh around the current particle surface (kept exactly) and
+    /// transfers the particle fields by interpolation.
+    pub fn remesh(&mut self) -> Result<(), SimulationError> {
+        let t = Instant::now();
+        let (fresh_det_j, remeshed) = self.fresh_mesh()?;
+        let new_mesh = remeshed.mesh;
+        self.transfer_fields(&new_mesh)?;
+        self.state.reference_vertices = new_mesh.linear.vertices.clone();
+        self.state.fresh_relative_det_j = Some(fresh_det_j);
+        self.state.mesh = new_mesh;
+        self.state.num_remeshes += 1;
+        self.state.stokes_history = None;
+        self.data = MeshData::new(
+            &self.params,
+            &self.state.mesh,
+            &self.state.reference_vertices,
+        )?;
+        self.fields = None;
+        self.times.remesh += t.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// A new mesh around the current particle surface, from the attempts of
+    /// [`REMESH_ATTEMPTS`], with its smallest curved-cell `det J` ratio.
+    ///
+    /// A remesh that fails (a sliver, a fold the repair cannot undo) is tried
+    /// again with HXT, then with slightly different particle sizes (another
+    /// triangulation), and last with a lower quality bar. A mesh that passes
+    /// but starts with a curved cell below `remesh_quality` (which the next
+    /// steps' motion may fold at once) is kept only if no later attempt does
+    /// better.
+    fn fresh_mesh(&self) -> Result<(f64, Remeshed), SimulationError> {
+        let good_det_j = self.params.remesh_quality;
+        let mut best: Option<(f64, Remeshed)> = None;
+        let mut last_error = None;
+        for (attempt, &(volume_algorithm, _, quality_factor)) in REMESH_ATTEMPTS.iter().enumerate()
+        {
+            if quality_factor < 1.0 && best.is_some() {
+                break; // the lowered bar is for when nothing else passed
+            }
+            match self.remesh_attempt(attempt) {
+                Ok(r) => {
+                    let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
+                    if crate::ale::trace_remesh() && det_j < good_det_j {
+                        log::info!(
+                            "remesh trace: attempt {attempt} ({volume_algorithm:?}) starts at det J ratio {det_j:.3}"
+                        );
+                    }
+                    if best.as_ref().is_none_or(|(b, _)| det_j > *b) {
+                        best = Some((det_j, r));
+                    }
+                    if det_j >= good_det_j {
+                        break;
+                    }
+                }
+                Err(e) if attempt + 1 < REMESH_ATTEMPTS.len() && e.is_retryable() => {
+                    last_error = Some(e);
+                }
+                Err(e) => {
+                    last_error = Some(e);
+                    break;
+                }
+            }
+        }
+        match (best, last_error) {
+            (Some(best), _) => Ok(best),
+            (None, Some(e)) => Err(e.into()),
+            (None, None) => Err(RemeshError::NoParticleSurface.into()),
+        }
+    }
+
+    /// Attempt `attempt` of [`REMESH_ATTEMPTS`] (0-based), logged if it fails
+    /// or if it passes after others failed.
+    fn remesh_attempt(&self, attempt: usize) -> Result<Remeshed, RemeshError> {
+        let (volume_algorithm, size_factor, quality_factor) = REMESH_ATTEMPTS[attempt];
+        let mut sizes = self.params.mesh;
+        sizes.at_particle *= size_factor;
+        let mesher = Gmsh {
+            volume_algorithm,
+            ..self.params.mesher()
+        };
+        let outcome = if super::faults::fires(super::faults::FaultKind::MesherFailure) {
+            Err(injected_mesher_failure(&mesher))
+        } else {
+            crate::ale::remesh::remesh(
+                &self.state.mesh,
+                &mesher,
+                &sizes,
+                quality_factor * self.params.min_quality,
+            )
+        };
+        let what = format!(
+            "remesh at step {}: attempt {} of {} ({volume_algorithm:?}, particle size \
+             x{size_factor}, quality floor x{quality_factor})",
+            self.state.step,
+            attempt + 1,
+            REMESH_ATTEMPTS.len()
+        );
+        if let Err(e) = &outcome {
+            log::warn!("{what} failed: {e}");
+        } else if attempt > 0 {
+            log::info!("{what} succeeded");
+        }
+        outcome
+    }
+
+    /// The particle's `B` and `G` and a viscoelastic liquid's `Ψ` and `G`
+    /// interpolated onto `new_mesh` (into the state; the mesh is not changed).
+    fn transfer_fields(&mut self, new_mesh: &QuadraticMesh) -> Result<(), SimulationError> {
+        // A remeshed (or repaired) surface is the old one to within a small
+        // fraction of the mesh size: new particle vertices just outside the old
+        // particle take the closest old value.
+        let domain = &self.state.mesh.linear.domain;
+        let longest = domain.length_x.max(domain.height).max(domain.length_z);
+        let options = TransferOptions {
+            relative_tolerance: TransferOptions::default().relative_tolerance
+                + SURFACE_SLACK * self.params.mesh.at_particle / longest,
+            ..TransferOptions::default()
+        };
+        let new_periodic = PeriodicMap::new(&new_mesh.linear)?;
+        let new_particle = SubdomainSpace::new(new_mesh, &new_periodic, Subdomain::Particle);
+        let plan = TransferPlan::p1(
+            &self.state.mesh,
+            &self.data.particle,
+            new_mesh,
+            &new_particle,
+            &options,
+        )?;
+        let b = plan.apply(&self.state.left_cauchy_green)?;
+        let g_flat: Vec<[f64; 9]> = self.state.velocity_gradient.iter().map(flatten).collect();
+        let g = plan.apply(&g_flat)?;
+        self.state.velocity_gradient = g.iter().map(unflatten).collect();
+        self.state.left_cauchy_green = b;
+        if let Some((old_space, _)) = &self.data.liquid {
+            // The liquid's log-conformation and gradient, by the same
+            // interpolation on the matrix subdomain (interpolating Ψ keeps
+            // C = e^Ψ positive definite).
+            let new_space = SubdomainSpace::new(new_mesh, &new_periodic, Subdomain::Matrix);
+            let plan =
+                TransferPlan::p1(&self.state.mesh, old_space, new_mesh, &new_space, &options)?;
+            self.state.matrix_log_conformation = plan.apply(&self.state.matrix_log_conformation)?;
+            let g_flat: Vec<[f64; 9]> = self
+                .state
+                .matrix_velocity_gradient
+                .iter()
+                .map(flatten)
+                .collect();
+            self.state.matrix_velocity_gradient =
+                plan.apply(&g_flat)?.iter().map(unflatten).collect();
+        }
+        Ok(())
+    }
+}
+
+/// The error of a remesh attempt that the `mesher-failure` fault makes fail.
+fn injected_mesher_failure(mesher: &Gmsh) -> RemeshError {
+    RemeshError::Mesher(MeshError::MesherFailed {
+        program: mesher.program.clone(),
+        status: "injected fault (mesher-failure)".to_string(),
+        output_tail: String::new(),
+    })
+}
+
+/// The lowest radius ratio ever accepted: that of a fresh mesh on the last remesh
+/// attempt, [`REMESH_ATTEMPTS`]' last quality factor times `min_quality`.
+pub fn quality_floor(params: &Parameters) -> f64 {
+    REMESH_ATTEMPTS[REMESH_ATTEMPTS.len() - 1].2 * params.min_quality
+}
