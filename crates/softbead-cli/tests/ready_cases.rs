@@ -42,8 +42,8 @@ fn the_default_case_reaches_its_recorded_steady_state() {
 }
 
 /// A ready case's numbers after a reduced run (the first 1.5 strain units, the
-/// start-up with its sub-steps included), as recorded from this code on
-/// 2026-12-12: the state at the end of the run.
+/// start-up with its sub-steps included), as recorded from this code: the
+/// state at the end of the run.
 struct Reduced {
     case: &'static str,
     deformation: f64,
@@ -51,7 +51,11 @@ struct Reduced {
     y_c_over_h: f64,
 }
 
-/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5` (commits f94bdfa and e9e8d86).
+/// Recorded by `softbead run cases/NAME.toml --set run.strain=1.5 --set run.output_every=1.5`:
+/// roscoe-small-ca (Δt 0.05, 30 whole steps) in commits f94bdfa and e9e8d86, the
+/// others (Δt 0.04: 37 steps and one of 0.02 since every step keeps `run.dt`) on
+/// 2026-12-22 after that change, which moved D by at most 0.05 %, θ by at most
+/// 0.013° and y_c/H by at most 7.3e-5 from the 38 steps of 1.5/38 before.
 const REDUCED: [Reduced; 5] = [
     Reduced {
         case: "roscoe-small-ca",
@@ -61,27 +65,27 @@ const REDUCED: [Reduced; 5] = [
     },
     Reduced {
         case: "orientation-confined",
-        deformation: 0.348354,
-        theta_deg: 31.19,
-        y_c_over_h: 2.30138e-05,
+        deformation: 0.347915,
+        theta_deg: 31.24,
+        y_c_over_h: -8.82948e-06,
     },
     Reduced {
         case: "giesekus",
-        deformation: 0.117721,
-        theta_deg: 36.76,
-        y_c_over_h: 7.62596e-05,
+        deformation: 0.117871,
+        theta_deg: 36.70,
+        y_c_over_h: 2.29271e-10,
     },
     Reduced {
         case: "migration-newtonian",
-        deformation: 0.305191,
-        theta_deg: 33.52,
-        y_c_over_h: 0.14113,
+        deformation: 0.305527,
+        theta_deg: 33.50,
+        y_c_over_h: 0.14115,
     },
     Reduced {
         case: "migration-giesekus",
-        deformation: 0.128542,
-        theta_deg: 36.61,
-        y_c_over_h: 0.14499,
+        deformation: 0.128707,
+        theta_deg: 36.59,
+        y_c_over_h: 0.144968,
     },
 ];
 
