@@ -5,20 +5,20 @@
 mod run_support;
 
 use run_support::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Output;
 
 /// `softbead run` on the tiny case with `PATH` set to `path` only.
 fn run_with_path(out: &Path, path: &Path) -> Output {
-    softbead()
-        .arg("run")
-        .arg("--quiet")
-        .arg("--out")
-        .arg(out)
-        .args(TINY)
-        .env("PATH", path)
-        .output()
-        .unwrap()
+    tiny_command(out, &[]).env("PATH", path).output().unwrap()
+}
+
+/// A scratch directory with an empty `bin` in it: (the directory, `bin`).
+fn with_bin(name: &str) -> (PathBuf, PathBuf) {
+    let dir = scratch(name);
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    (dir, bin)
 }
 
 fn expect_bad_input(result: &Output, out: &Path) -> String {
@@ -32,9 +32,7 @@ fn expect_bad_input(result: &Output, out: &Path) -> String {
 
 #[test]
 fn a_missing_gmsh_is_bad_input_naming_the_package() {
-    let dir = scratch("no-gmsh");
-    let bin = dir.join("bin");
-    std::fs::create_dir_all(&bin).unwrap();
+    let (dir, bin) = with_bin("no-gmsh");
     let out = dir.join("run");
     let message = expect_bad_input(&run_with_path(&out, &bin), &out);
     assert!(message.contains("not found"), "{message}");
@@ -44,9 +42,7 @@ fn a_missing_gmsh_is_bad_input_naming_the_package() {
 #[test]
 fn an_old_gmsh_is_bad_input_naming_the_version_needed() {
     use std::os::unix::fs::PermissionsExt;
-    let dir = scratch("old-gmsh");
-    let bin = dir.join("bin");
-    std::fs::create_dir_all(&bin).unwrap();
+    let (dir, bin) = with_bin("old-gmsh");
     let fake = bin.join("gmsh");
     std::fs::write(&fake, "#!/bin/sh\necho 4.6.0 >&2\n").unwrap();
     std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();

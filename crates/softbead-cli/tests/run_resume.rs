@@ -25,18 +25,15 @@ fn a_resumed_run_repeats_the_uninterrupted_one_bit_for_bit() {
         0,
     );
     assert_eq!(series_rows(&resumed).1.len(), 5);
-    let result = softbead()
-        .args(["resume", "--quiet"])
-        .arg(&resumed)
-        .args(["--set", "run.strain=0.2", "--set", "run.checkpoint_every=4"])
-        .output()
-        .unwrap();
+    let result = resume_command(
+        &resumed,
+        &["--set", "run.strain=0.2", "--set", "run.checkpoint_every=4"],
+    )
+    .output()
+    .unwrap();
     expect_code(&result, 0);
 
-    assert_eq!(
-        read(&straight.join("series.csv")),
-        read(&resumed.join("series.csv"))
-    );
+    assert_same_series(&straight, &resumed);
     for file in [
         "fields.pvd",
         "surface.pvd",
@@ -294,17 +291,11 @@ fn a_run_to_a_strain_off_the_step_grid_resumed_further_repeats_the_straight_run(
     assert_eq!(s["strain"], 0.5);
     assert_eq!(s["checkpoint"]["step"], 12);
 
-    let result = softbead()
-        .args(["resume", "--quiet"])
-        .arg(&resumed)
-        .args(["--set", "run.strain=1.0"])
+    let result = resume_command(&resumed, &["--set", "run.strain=1.0"])
         .output()
         .unwrap();
     expect_code(&result, 0);
-    assert_eq!(
-        read(&straight.join("series.csv")),
-        read(&resumed.join("series.csv"))
-    );
+    assert_same_series(&straight, &resumed);
     assert_eq!(summary(&resumed)["steps"], 25);
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -292,18 +292,12 @@ fn a_recovered_run_resumes_bit_for_bit() {
     let plan = "nan-velocity@step=6";
     expect_code(&run_with_fault(&straight, "0.2", plan, &[]), 0);
     expect_code(&run_with_fault(&resumed, "0.12", plan, &[]), 0);
-    let result = softbead()
-        .args(["resume", "--quiet"])
-        .arg(&resumed)
-        .args(["--set", "run.strain=0.2"])
+    let result = resume_command(&resumed, &["--set", "run.strain=0.2"])
         .env("SOFTBEAD_INJECT_FAULT", plan)
         .output()
         .unwrap();
     expect_code(&result, 0);
-    assert_eq!(
-        read(&straight.join("series.csv")),
-        read(&resumed.join("series.csv"))
-    );
+    assert_same_series(&straight, &resumed);
     assert_eq!(recoveries(&straight), recoveries(&resumed));
     assert_eq!(summary(&resumed)["dt_retries"], 1);
     std::fs::remove_dir_all(dir).unwrap();

@@ -102,16 +102,10 @@ fn a_resumed_viscoelastic_run_repeats_the_uninterrupted_one() {
     };
     expect_code(&run(&straight, "run.strain=0.2"), 0);
     expect_code(&run(&resumed, "run.strain=0.1"), 0);
-    let result = softbead()
-        .args(["resume", "--quiet"])
-        .arg(&resumed)
-        .args(["--set", "run.strain=0.2"])
+    let result = resume_command(&resumed, &["--set", "run.strain=0.2"])
         .output()
         .unwrap();
     expect_code(&result, 0);
-    assert_eq!(
-        read(&straight.join("series.csv")),
-        read(&resumed.join("series.csv"))
-    );
+    assert_same_series(&straight, &resumed);
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -35,15 +35,33 @@ pub const TINY: &[&str] = &[
 
 /// `softbead run --quiet --out OUT` on the tiny case with `extra` arguments.
 pub fn run_tiny(out: &Path, extra: &[&str]) -> Output {
-    softbead()
+    tiny_command(out, extra).output().unwrap()
+}
+
+/// The command of [`run_tiny`], to add to (e.g. the environment).
+pub fn tiny_command(out: &Path, extra: &[&str]) -> Command {
+    let mut command = softbead();
+    command
         .arg("run")
         .arg("--quiet")
         .arg("--out")
         .arg(out)
         .args(TINY)
-        .args(extra)
-        .output()
-        .unwrap()
+        .args(extra);
+    command
+}
+
+/// `softbead resume --quiet DIR` with `extra` arguments, to add to.
+pub fn resume_command(dir: &Path, extra: &[&str]) -> Command {
+    let mut command = softbead();
+    command.args(["resume", "--quiet"]).arg(dir).args(extra);
+    command
+}
+
+/// Panics unless the run directories `a` and `b` hold the same `series.csv`,
+/// byte for byte.
+pub fn assert_same_series(a: &Path, b: &Path) {
+    assert_eq!(read(&a.join("series.csv")), read(&b.join("series.csv")));
 }
 
 /// Panics with the program's output unless it exited with `code`.
