@@ -7,9 +7,9 @@
 //! plots are drawn all the same, without text. Each file is drawn to a
 //! temporary name and renamed, so a viewer never sees half a picture.
 
-use crate::rundir::SeriesRow;
 use plotters::chart::MeshStyle;
 use plotters::prelude::*;
+use softbead::run::SeriesRow;
 use std::path::Path;
 use std::sync::OnceLock;
 

@@ -1,5 +1,6 @@
 //! Arbitrary Lagrangian–Eulerian machinery: mesh motion, remeshing, field transfer.
 
+pub(crate) mod jacobian;
 pub mod motion;
 pub mod remesh;
 pub mod surface_remesh;

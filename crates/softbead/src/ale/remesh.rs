@@ -39,9 +39,8 @@
 //!   is a cubic in `ξ`, so the rule gives its mean exactly; the ratio is 1 for an
 //!   affine cell and reaches 0 where the curved map folds over.
 
+use super::jacobian::JacobianSamples;
 use super::surface_remesh::{CurvedSurface, SurfaceRemeshReport};
-use crate::fem::element::{p2_ref_gradients, p2_reference_nodes, MapAtPoint, P2_NODES};
-use crate::fem::quadrature::Quadrature;
 use crate::mesh::mesher::{MeshError, MeshSizes, Mesher};
 use crate::mesh::quality::cell_quality;
 use crate::mesh::surface::SurfaceMesh;
@@ -117,33 +116,13 @@ impl RemeshError {
 }
 
 /// The faces between a particle and a matrix cell, as (particle cell, local face);
-/// their vertex order `TET_FACES[local]` makes the normal point out of the particle.
+/// their vertex order `TET_FACES[local]` makes the normal point out of the particle
+/// ([`TetMesh::interface_faces`]).
 fn interface_faces(mesh: &TetMesh) -> Vec<(u32, u8)> {
-    let mut open: HashMap<[u32; 3], (u32, u8)> = HashMap::with_capacity(2 * mesh.num_cells());
-    let mut out = Vec::new();
-    for (c, cell) in mesh.cells.iter().enumerate() {
-        for (l, f) in TET_FACES.iter().enumerate() {
-            let mut key = [cell[f[0]], cell[f[1]], cell[f[2]]];
-            key.sort_unstable();
-            match open.remove(&key) {
-                None => {
-                    open.insert(key, (c as u32, l as u8));
-                }
-                Some((other, lo)) => {
-                    let (mine, theirs) =
-                        (mesh.cell_subdomain[c], mesh.cell_subdomain[other as usize]);
-                    if mine != theirs {
-                        out.push(if mine == Subdomain::Particle {
-                            (c as u32, l as u8)
-                        } else {
-                            (other, lo)
-                        });
-                    }
-                }
-            }
-        }
-    }
-    out
+    mesh.interface_faces()
+        .iter()
+        .map(|f| (f.cell, f.local))
+        .collect()
 }
 
 /// Global vertices of a face, outward from the particle.
@@ -619,51 +598,6 @@ pub struct MeshHealth {
     pub min_relative_det_j: f64,
     /// The curved cell attaining it.
     pub worst_curved_cell: Option<usize>,
-}
-
-/// `p2_ref_gradients` at the Jacobian sample points: the degree-5 rule (weighted,
-/// for the mean), then the ten nodes.
-pub(crate) struct JacobianSamples {
-    gradients: Vec<[[f64; 3]; P2_NODES]>,
-    weights: Vec<f64>,
-}
-
-impl JacobianSamples {
-    pub(crate) fn new() -> Self {
-        let rule = Quadrature::tetrahedron(5);
-        let gradients = rule
-            .points
-            .iter()
-            .chain(p2_reference_nodes().iter())
-            .map(|&xi| p2_ref_gradients(xi))
-            .collect();
-        JacobianSamples {
-            gradients,
-            weights: rule.weights,
-        }
-    }
-
-    /// `min det J / mean det J` of a cell with nodes `x`.
-    pub(crate) fn relative_det_j(&self, x: &[Point; P2_NODES]) -> f64 {
-        let mut mean = 0.0;
-        let mut total_weight = 0.0;
-        let mut min = f64::INFINITY;
-        for (q, g) in self.gradients.iter().enumerate() {
-            let det = MapAtPoint::new(x, g).det_j;
-            if let Some(w) = self.weights.get(q) {
-                mean += w * det;
-                total_weight += w;
-            }
-            min = min.min(det);
-        }
-        mean /= total_weight;
-        let ratio = min / mean;
-        if mean > 0.0 && !ratio.is_nan() {
-            ratio
-        } else {
-            f64::NEG_INFINITY
-        }
-    }
 }
 
 impl MeshHealth {

@@ -18,7 +18,7 @@
 //! faces, whose triangulations must keep matching) never move, so the surface,
 //! its volume and the periodic structure are unchanged.
 
-use super::remesh::JacobianSamples;
+use super::jacobian::JacobianSamples;
 use crate::mesh::quality::cell_quality;
 use crate::mesh::{norm, sub, Point, QuadraticMesh, TET_EDGES};
 

@@ -136,10 +136,7 @@ pub fn enclosed_volume(triangles: &[[Point; 6]]) -> f64 {
 
 /// The particle surface of a mesh as six-node triangles, outward oriented.
 pub fn particle_surface(mesh: &QuadraticMesh) -> Vec<[Point; 6]> {
-    mesh.interface_faces()
-        .iter()
-        .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
-        .collect()
+    mesh.face_triangles(&mesh.interface_faces())
 }
 
 /// Sub-divisions per edge of a six-node triangle in [`cross_section`].

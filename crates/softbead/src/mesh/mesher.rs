@@ -21,11 +21,11 @@
 //! yields flat cells with four surface vertices;
 //! [`SurfaceMesh::flip_to_delaunay`] repairs that before meshing.
 
-use super::periodic::{PeriodicError, PeriodicMap};
-use super::surface::{SurfaceError, SurfaceMesh};
+pub use super::error::MeshError;
+use super::periodic::PeriodicMap;
+use super::surface::SurfaceMesh;
 use super::{signed_volume, BoxDomain, FaceTag, Point, Subdomain, TetMesh, TET_FACES};
 use std::collections::HashMap;
-use std::path::PathBuf;
 
 /// Generates a particle-conforming tetrahedral mesh of the box.
 pub trait Mesher {
@@ -116,135 +116,6 @@ impl MeshSizes {
 /// [`MeshSizes::at_particle`]. Narrower gaps would force cells much flatter than the
 /// surface triangles above them.
 pub const MIN_GAP_FRACTION: f64 = 0.25;
-
-/// Everything that can go wrong while generating a mesh.
-#[derive(Debug, thiserror::Error)]
-pub enum MeshError {
-    /// A parameter is out of range.
-    #[error("parameter `{name}` = {value} is out of range: expected {expected}")]
-    InvalidParameter {
-        /// Which parameter.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-        /// What is allowed.
-        expected: &'static str,
-    },
-    /// The external mesher program is not installed.
-    #[error("mesher program `{}` not found; install it with `apt-get install {package}`", program.display())]
-    ProgramNotFound {
-        /// The program that was run.
-        program: PathBuf,
-        /// The Debian package providing it.
-        package: &'static str,
-    },
-    /// The external mesher is older than the oldest version this code works
-    /// with (or does not report a version).
-    #[error(
-        "mesher program `{}` reports version {found:?}, but softbead needs {package} {required} \
-         or newer; install it (`apt-get install {package}` on Debian 12, Ubuntu 22.04 or later, \
-         or a release from https://gmsh.info) and put it first on PATH",
-        program.display()
-    )]
-    ProgramTooOld {
-        /// The program that was run.
-        program: PathBuf,
-        /// What it reported as its version.
-        found: String,
-        /// The oldest version that works.
-        required: &'static str,
-        /// The Debian package providing it.
-        package: &'static str,
-    },
-    /// The external mesher ran but failed.
-    #[error("`{}` failed ({status}); last lines of its output:\n{output_tail}", program.display())]
-    MesherFailed {
-        /// The program that was run.
-        program: PathBuf,
-        /// Its exit status.
-        status: String,
-        /// The error lines and the last lines of its standard output and error.
-        output_tail: String,
-    },
-    /// Reading or writing a mesher file failed.
-    #[error("I/O error on {}: {source}", path.display())]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// The mesher's output could not be parsed.
-    #[error("cannot read mesher output {}, line {line}: {reason}", path.display())]
-    OutputUnreadable {
-        /// The output file.
-        path: PathBuf,
-        /// 1-based line number (0 if not line-specific).
-        line: usize,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The particle surface is not a closed, outward-oriented surface.
-    #[error("particle surface is not closed: {0}")]
-    SurfaceNotClosed(#[from] SurfaceError),
-    /// A particle surface point lies outside the box.
-    #[error("particle surface point {vertex} at {point:?} lies outside the box {min:?}..{max:?}")]
-    ParticleOutsideBox {
-        /// The surface point.
-        vertex: usize,
-        /// Its coordinates.
-        point: Point,
-        /// Lower box corner.
-        min: Point,
-        /// Upper box corner.
-        max: Point,
-    },
-    /// The particle comes too close to a wall or periodic face.
-    #[error("particle surface point {vertex} is {gap:.3e} from the {face:?} face; at least {required:.3e} is needed (MIN_GAP_FRACTION · at_particle)")]
-    ParticleTooClose {
-        /// The face.
-        face: FaceTag,
-        /// The closest surface point.
-        vertex: usize,
-        /// Its distance from the face.
-        gap: f64,
-        /// The smallest allowed distance.
-        required: f64,
-    },
-    /// Opposite periodic faces are not triangulated identically.
-    #[error("periodic faces do not match: {0}")]
-    PeriodicUnmatched(#[from] PeriodicError),
-    /// The volume mesh does not honour the particle surface.
-    #[error(
-        "mesh does not conform to the particle surface: triangle {triangle} {vertices:?}: {reason}"
-    )]
-    NotConforming {
-        /// Index of the particle triangle (or of the offending face's first match).
-        triangle: usize,
-        /// Its vertices (mesh numbering).
-        vertices: [u32; 3],
-        /// What is wrong.
-        reason: &'static str,
-    },
-    /// The mesh is inconsistent: inverted cells, holes, faces off the box, volume defects.
-    #[error("invalid mesh: {reason}")]
-    InvalidMesh {
-        /// What is wrong, and where.
-        reason: String,
-    },
-    /// Some cell's quality is below the threshold.
-    #[error("mesh quality too low: cell {cell} at {centroid:?} has radius ratio {radius_ratio:.4} < {threshold}")]
-    LowQuality {
-        /// The worst radius ratio.
-        radius_ratio: f64,
-        /// The required minimum.
-        threshold: f64,
-        /// The worst cell.
-        cell: usize,
-        /// Its centroid.
-        centroid: Point,
-    },
-}
 
 /// Checks that the sizes and the box are valid and that `particle` is a closed,
 /// outward surface lying inside `domain` with at least

@@ -25,6 +25,7 @@
 
 pub mod bins;
 pub mod edge_removal;
+mod error;
 pub mod gmsh;
 pub mod mesher;
 pub mod periodic;
@@ -35,6 +36,11 @@ pub mod surface;
 pub mod symmetric;
 
 pub use quadratic::QuadraticMesh;
+
+use std::collections::HashMap;
+
+/// Faces seen once so far, keyed by their sorted vertices, as (cell, local face).
+type OpenFaces = HashMap<[u32; 3], (u32, u8)>;
 
 /// A point in 3D space.
 pub type Point = [f64; 3];
@@ -249,8 +255,31 @@ impl TetMesh {
     /// pointing out of the particle. Tags are derived from geometry (the planes of
     /// the box) and from the subdomain tags, so no mesher has to carry them.
     pub fn tagged_faces(&self) -> Vec<TaggedFace> {
-        let mut map: std::collections::HashMap<[u32; 3], (u32, u8)> =
-            std::collections::HashMap::with_capacity(2 * self.cells.len());
+        let (mut out, unmatched) = self.match_faces();
+        let mut rest: Vec<_> = unmatched.into_iter().collect();
+        rest.sort_unstable_by_key(|(k, _)| *k);
+        for (_, (c, l)) in rest {
+            let face = self.face_of(c, l, FaceTag::Interface);
+            let pts = face.vertices.map(|v| self.vertices[v as usize]);
+            let tag = self.domain.classify_face(pts).unwrap_or_else(|| {
+                panic!("mesh has a boundary face off the box: {pts:?} (cell {c})")
+            });
+            out.push(TaggedFace { tag, ..face });
+        }
+        out
+    }
+
+    /// The interface faces alone, as in [`Self::tagged_faces`] (once each, owned
+    /// by the particle cell, normal out of the particle, in the same order).
+    pub fn interface_faces(&self) -> Vec<TaggedFace> {
+        self.match_faces().0
+    }
+
+    /// Pairs the cells' faces: the interface faces (in the order of their
+    /// second cell), and the faces without a partner (the box's), keyed by
+    /// their sorted vertices, as (cell, local face).
+    fn match_faces(&self) -> (Vec<TaggedFace>, OpenFaces) {
+        let mut map = OpenFaces::with_capacity(2 * self.cells.len());
         let mut out = Vec::new();
         for (c, cell) in self.cells.iter().enumerate() {
             for (l, f) in TET_FACES.iter().enumerate() {
@@ -275,17 +304,7 @@ impl TetMesh {
                 }
             }
         }
-        let mut rest: Vec<_> = map.into_iter().collect();
-        rest.sort_unstable_by_key(|(k, _)| *k);
-        for (_, (c, l)) in rest {
-            let face = self.face_of(c, l, FaceTag::Interface);
-            let pts = face.vertices.map(|v| self.vertices[v as usize]);
-            let tag = self.domain.classify_face(pts).unwrap_or_else(|| {
-                panic!("mesh has a boundary face off the box: {pts:?} (cell {c})")
-            });
-            out.push(TaggedFace { tag, ..face });
-        }
-        out
+        (out, map)
     }
 
     fn face_of(&self, c: u32, l: u8, tag: FaceTag) -> TaggedFace {

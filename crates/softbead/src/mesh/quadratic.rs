@@ -8,7 +8,7 @@
 //! radially), so the interface is represented to O(h³) and the element map
 //! `x(ξ) = Σᵢ Nᵢ(ξ) xᵢ` is curved only in cells touching the surface.
 
-use super::{FaceTag, Point, TaggedFace, TetMesh, TET_EDGES};
+use super::{Point, TaggedFace, TetMesh, TET_EDGES};
 use std::collections::HashMap;
 
 /// A tetrahedral mesh with P2 geometry.
@@ -130,10 +130,15 @@ impl QuadraticMesh {
 
     /// The interface faces (normal out of the particle).
     pub fn interface_faces(&self) -> Vec<TaggedFace> {
-        self.linear
-            .tagged_faces()
-            .into_iter()
-            .filter(|f| f.tag == FaceTag::Interface)
+        self.linear.interface_faces()
+    }
+
+    /// The six-node triangles of `faces` ([`Self::face_nodes`]' positions), in
+    /// their order.
+    pub fn face_triangles(&self, faces: &[TaggedFace]) -> Vec<[Point; 6]> {
+        faces
+            .iter()
+            .map(|f| self.face_nodes(f).map(|n| self.node(n)))
             .collect()
     }
 

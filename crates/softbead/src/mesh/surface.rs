@@ -18,7 +18,8 @@
 //! The mesh has twelve valence-5 vertices, all others have valence 6; edge lengths
 //! lie between about 0.8 and 1.1 times their mean and no triangle angle is below 54°.
 
-use super::mesher::MeshError;
+use super::error::MeshError;
+pub use super::error::SurfaceError;
 use super::{cross, dot, norm, sub, Point};
 use std::collections::HashMap;
 
@@ -29,60 +30,6 @@ pub struct SurfaceMesh {
     pub points: Vec<Point>,
     /// Triangles as three indices into `points`, normals pointing outwards.
     pub triangles: Vec<[u32; 3]>,
-}
-
-/// Why a triangulation is not a closed, consistently oriented surface.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SurfaceError {
-    /// The surface has no triangles.
-    #[error("the surface has no triangles")]
-    Empty,
-    /// A triangle refers to a point that does not exist.
-    #[error(
-        "triangle {triangle} refers to point {vertex}, but there are only {num_points} points"
-    )]
-    IndexOutOfRange {
-        /// The offending triangle.
-        triangle: usize,
-        /// The index it holds.
-        vertex: u32,
-        /// Number of points.
-        num_points: usize,
-    },
-    /// A triangle uses the same point twice.
-    #[error("triangle {triangle} {vertices:?} repeats a vertex")]
-    DegenerateTriangle {
-        /// The offending triangle.
-        triangle: usize,
-        /// Its vertices.
-        vertices: [u32; 3],
-    },
-    /// An edge belongs to one triangle only: the surface has a hole.
-    #[error("edge {edge:?} belongs to only one triangle: the surface has a hole")]
-    OpenEdge {
-        /// The edge's end points.
-        edge: [u32; 2],
-    },
-    /// An edge belongs to more than two triangles.
-    #[error("edge {edge:?} belongs to {count} triangles: the surface is not a manifold")]
-    NonManifoldEdge {
-        /// The edge's end points.
-        edge: [u32; 2],
-        /// How many triangles use it.
-        count: usize,
-    },
-    /// Two triangles traverse a shared edge in the same direction.
-    #[error("the two triangles at edge {edge:?} are oriented inconsistently")]
-    InconsistentOrientation {
-        /// The edge's end points.
-        edge: [u32; 2],
-    },
-    /// The surface is closed but encloses a negative volume: normals point inwards.
-    #[error("the surface encloses a non-positive volume {volume}: its normals point inwards")]
-    InwardNormals {
-        /// The signed enclosed volume.
-        volume: f64,
-    },
 }
 
 /// Statistics of the lengths of a surface's (distinct) edges.

@@ -34,12 +34,7 @@ impl Simulation {
 
     /// The current particle surface as six-node triangles, outward oriented.
     pub fn surface_triangles(&self) -> Vec<[Point; 6]> {
-        let mesh = &self.state.mesh;
-        self.data
-            .interface
-            .iter()
-            .map(|f| mesh.face_nodes(f).map(|n| mesh.node(n)))
-            .collect()
+        self.state.mesh.face_triangles(&self.data.interface)
     }
 
     /// Shape metrics of the current particle surface.

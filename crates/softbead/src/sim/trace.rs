@@ -17,7 +17,7 @@ pub(super) fn trace_fold(
     dt: f64,
 ) {
     use crate::mesh::{norm, sub, TET_EDGES};
-    let samples = crate::ale::remesh::JacobianSamples::new();
+    let samples = crate::ale::jacobian::JacobianSamples::new();
     let (before, after) = (mesh.cell_geometry(c), moved.cell_geometry(c));
     let nodes = mesh.cell_nodes[c];
     let on_surface = |n: u32| motion.surface_nodes().binary_search(&n).is_ok();
