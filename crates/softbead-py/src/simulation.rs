@@ -5,7 +5,8 @@
 //! that writes nothing: the steps, the recoveries of a failed step, the
 //! rows and the steady test are those of `softbead run` with the same
 //! settings, so stepping to a strain gives the same numbers as a run to it.
-//! The time step is the run's, `run.strain / round(run.strain / run.dt)`.
+//! The time step is `run.dt` (a run to `run.strain` ends with one shorter
+//! step when that is not a whole number of steps).
 //! The run's stop when steady is off: the caller says how far to go.
 //!
 //! [`PySimulation::checkpoint`] writes a run directory holding
@@ -24,14 +25,14 @@ use softbead::mesh::Subdomain;
 use softbead::physics::spectral::sym_exp;
 use softbead::physics::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
 use softbead::run::{
-    steps_and_dt, Bookkeeping, Observer, OutputEntry, Outputs, Run, RunError, SeriesRow,
+    step_plan, Bookkeeping, Observer, OutputEntry, Outputs, Run, RunError, SeriesRow,
 };
 use softbead::sim::{Recovery, Simulation};
 use softbead_cli::config::Config;
 use softbead_cli::memory;
 use softbead_cli::run::{
-    parameters, read_matching_checkpoint, rebuild_simulation, recovery_note, resolve_config,
-    settings, Monitor,
+    check_mesher, parameters, read_matching_checkpoint, rebuild_simulation, recovery_note,
+    resolve_config, settings, Monitor,
 };
 use softbead_cli::rundir::{self, Series};
 use softbead_cli::series_read::read_series;
@@ -157,15 +158,15 @@ impl PySimulation {
     #[pyo3(signature = (config, sets))]
     fn new(py: Python<'_>, config: Option<PathBuf>, sets: Vec<String>) -> PyResult<Self> {
         let config = resolve_config(config.as_deref(), &sets).map_err(to_py_error)?;
-        let mut params = parameters(&config).map_err(to_py_error)?;
+        let params = parameters(&config).map_err(to_py_error)?;
+        check_mesher(&params).map_err(to_py_error)?;
         let estimate = memory::estimate_from_config(&config);
         memory::check(&config, &estimate, "estimated from the mesh sizes").map_err(to_py_error)?;
-        let (total, dt) = steps_and_dt(config.run.strain, config.run.dt);
-        params.dt = dt;
+        let (total, last_step) = step_plan(config.run.strain, config.run.dt);
         let sim = py.detach(|| Simulation::new(params)).map_err(|e| {
             to_py_error(CliError::Failed(format!("setting up the simulation: {e}")))
         })?;
-        let mut run_settings = settings(&config, total);
+        let mut run_settings = settings(&config, total, last_step);
         run_settings.stop_when_steady = false;
         let run = Run::new(
             sim,
@@ -203,13 +204,13 @@ impl PySimulation {
                 rows.len()
             )));
         }
-        let (total, _) = steps_and_dt(config.run.strain, checkpoint.params.dt);
+        let (total, last_step) = step_plan(config.run.strain, checkpoint.params.dt);
         let mut book = checkpoint.progress;
         (book.fields, book.surface) = (Vec::new(), Vec::new());
         let sim = py
             .detach(|| rebuild_simulation(dir, checkpoint.params, checkpoint.state, &book))
             .map_err(to_py_error)?;
-        let mut run_settings = settings(&config, total);
+        let mut run_settings = settings(&config, total, last_step);
         run_settings.stop_when_steady = false;
         let run = Run::new(sim, run_settings, rows, book, Instant::now());
         Ok(PySimulation { config, run })
