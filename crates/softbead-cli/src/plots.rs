@@ -213,6 +213,20 @@ pub fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// [`padded`] around the finite ones of `values`; `(-1, 1)` when there are none.
+pub fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if lo <= hi {
+        padded(lo, hi)
+    } else {
+        (-1.0, 1.0)
+    }
+}
+
 fn draw(
     path: &Path,
     plot: &Plot<'_>,

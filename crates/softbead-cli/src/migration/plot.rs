@@ -4,7 +4,7 @@
 //! lines (solid: stable, dashed: unstable or unknown).
 
 use super::output::Curve;
-use crate::plots::{have_font, label_axes, padded, partial_name, FAMILY, HEIGHT, WIDTH};
+use crate::plots::{have_font, label_axes, partial_name, range_of, FAMILY, HEIGHT, WIDTH};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -22,23 +22,13 @@ pub fn draw(dir: &Path, curve: &Curve) -> Result<(), String> {
 
 fn draw_to(path: &Path, curve: &Curve, text: bool) -> Result<(), Box<dyn std::error::Error>> {
     let fits: Vec<_> = curve.points.iter().filter_map(|p| p.fit).collect();
-    let (x_lo, x_hi) = {
-        let xs = fits.iter().map(|f| f.height).chain([0.0]);
-        let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
-        padded(lo, hi)
-    };
-    let (y_lo, y_hi) = {
-        let ys = fits
-            .iter()
+    // The zero line and the mid-plane always in view.
+    let (x_lo, x_hi) = range_of(fits.iter().map(|f| f.height).chain([0.0]));
+    let (y_lo, y_hi) = range_of(
+        fits.iter()
             .flat_map(|f| [f.velocity - f.error, f.velocity + f.error])
-            .chain([0.0]);
-        let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-            (a.min(y), b.max(y))
-        });
-        padded(lo, hi)
-    };
+            .chain([0.0]),
+    );
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut builder = ChartBuilder::on(&root);

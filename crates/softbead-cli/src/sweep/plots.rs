@@ -10,7 +10,7 @@
 use super::record::{as_number, Record};
 use super::spec::value_token;
 use super::summary::CaseResult;
-use crate::plots::{have_font, label_axes, padded, partial_name, FAMILY, HEIGHT, WIDTH};
+use crate::plots::{have_font, label_axes, partial_name, range_of, FAMILY, HEIGHT, WIDTH};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -91,19 +91,6 @@ fn curve_label(record: &Record, values: &[toml::Value]) -> String {
 
 fn short(key: &str) -> &str {
     key.rsplit('.').next().unwrap_or(key)
-}
-
-fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    if lo <= hi {
-        padded(lo, hi)
-    } else {
-        (-1.0, 1.0)
-    }
 }
 
 #[allow(clippy::too_many_arguments)]
