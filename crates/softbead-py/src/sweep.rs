@@ -66,6 +66,8 @@ struct Shared<'a> {
     stop: AtomicBool,
     /// Lines for people, from the case threads.
     lines: Mutex<Vec<String>>,
+    /// Threads of each case's own pool.
+    threads_per_case: usize,
 }
 
 impl Shared<'_> {
@@ -76,16 +78,29 @@ impl Shared<'_> {
             .push(line);
     }
 
-    /// Takes cases from the queue until it is empty or the sweep stops.
+    /// Takes cases from the queue until it is empty or the sweep stops, each
+    /// on a thread pool of its own (`cores / jobs` threads), as `softbead
+    /// sweep`'s child processes are: the cases share the cores without
+    /// stealing each other's work.
     fn work(&self) {
         let logs = self.dir.join(LOGS_DIR);
+        let pool = match rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads_per_case)
+            .build()
+        {
+            Ok(pool) => pool,
+            Err(e) => {
+                self.say(format!("  FAILED to start a case's threads: {e}"));
+                return;
+            }
+        };
         while !self.stop.load(Ordering::SeqCst) {
             let k = self.next.fetch_add(1, Ordering::SeqCst);
             let Some(&index) = self.queue.get(k) else {
                 break;
             };
             let case = &self.cases[index];
-            let line = match self.run_case(&logs, index) {
+            let line = match pool.install(|| self.run_case(&logs, index)) {
                 Ok(line) => line,
                 Err(e) => format!("  FAILED {}: {}", case.name, e.message()),
             };
@@ -183,6 +198,7 @@ pub fn sweep(
         ended: AtomicUsize::new(0),
         stop: AtomicBool::new(false),
         lines: Mutex::new(Vec::new()),
+        threads_per_case: (cores / jobs).max(1),
     };
     py.detach(|| {
         std::thread::scope(|scope| {

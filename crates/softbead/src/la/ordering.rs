@@ -45,6 +45,15 @@ pub fn nested_dissection(
     if num_groups == 0 {
         return Some(Vec::new());
     }
+    // METIS draws from a random number generator that is process-global state
+    // (GKlib's), seeded at each call: two calls at once (simulations run on
+    // threads of one process) would interleave their draws, and the ordering,
+    // so the factorisation's last bits, would depend on scheduling. One call
+    // at a time keeps every ordering that of a call alone.
+    static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = METIS
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     // SAFETY: the arrays have the sizes METIS_NodeND requires (xadj: n+1,
     // adjncy: xadj[n], perm/iperm: n); null weights and options mean defaults.
     let status = unsafe {
