@@ -134,9 +134,9 @@ def resume(dir, settings=None, *, progress=True):
 class Simulation:
     """A simulation to step and look at between steps.
 
-    The steps are those of :func:`run` with the same settings (the time step
-    is ``run.strain / round(run.strain / run.dt)``), so stepping to a strain
-    gives the run's numbers; it does not stop when steady.
+    The steps are those of :func:`run` with the same settings (steps of
+    ``run.dt``), so stepping to a strain gives the run's numbers; it does not
+    stop when steady.
     """
 
     def __init__(self, settings=None):
