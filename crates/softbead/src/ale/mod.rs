@@ -4,6 +4,7 @@ pub(crate) mod jacobian;
 pub mod motion;
 pub mod remesh;
 pub mod surface_remesh;
+pub mod symmetric_surface;
 pub mod transfer;
 pub mod untangle;
 

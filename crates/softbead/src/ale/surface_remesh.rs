@@ -183,13 +183,13 @@ fn closest_on_patch(x: &[Point; 6], p: Point) -> (Point, f64) {
 }
 
 /// The surface before remeshing, frozen, with a closest-point query.
-struct ReferenceSurface {
+pub(crate) struct ReferenceSurface {
     patches: Vec<[Point; 6]>,
     grid: BinGrid,
 }
 
 impl ReferenceSurface {
-    fn new(patches: Vec<[Point; 6]>, pad: f64) -> Self {
+    pub(crate) fn new(patches: Vec<[Point; 6]>, pad: f64) -> Self {
         let boxes: Vec<(Point, Point)> = patches
             .iter()
             .map(|x| {
@@ -210,7 +210,7 @@ impl ReferenceSurface {
 
     /// The closest point of the surface to `p` (searched among the patches within
     /// the padding, or all of them if there are none).
-    fn closest_point(&self, p: Point) -> Point {
+    pub(crate) fn closest_point(&self, p: Point) -> Point {
         let best = |ids: &mut dyn Iterator<Item = usize>| {
             ids.map(|i| closest_on_patch(&self.patches[i], p))
                 .min_by(|x, y| x.1.total_cmp(&y.1))
@@ -407,6 +407,11 @@ impl Adjacency {
     }
 }
 
+/// Whether vertex `v` is marked in `locked` (vertices beyond it are not).
+fn is_locked(locked: &[bool], v: u32) -> bool {
+    locked.get(v as usize).copied().unwrap_or(false)
+}
+
 /// The vertex of `t` that is neither `a` nor `b`.
 fn third(t: [u32; 3], a: u32, b: u32) -> u32 {
     t.into_iter().find(|&v| v != a && v != b).unwrap_or(t[0])
@@ -505,7 +510,7 @@ impl CurvedSurface {
     }
 
     /// Point of edge `(a, b)`'s quadratic curve at `s` (0 at `a`, 1 at `b`).
-    fn edge_curve(&self, a: u32, b: u32, s: f64) -> Point {
+    pub fn edge_curve(&self, a: u32, b: u32, s: f64) -> Point {
         let (pa, pb) = (self.points[a as usize], self.points[b as usize]);
         let e = self.edge_nodes[&key(a, b)];
         std::array::from_fn(|k| {
@@ -532,17 +537,60 @@ impl CurvedSurface {
     /// Improves the triangulation towards edge length `h` (module docs), on the
     /// surface as it is; returns what was done.
     pub fn remesh(&mut self, h: f64) -> SurfaceRemeshReport {
-        let mut report = SurfaceRemeshReport::default();
         let before = self.six_node();
         let volume_before = enclosed_volume(&before);
         let size = SizeField::new(self, h);
         let reference = ReferenceSurface::new(before, h);
+        let mut report = self.improve(&size, &reference, &[]);
+        if !report.changed() {
+            return report;
+        }
+        self.compact();
+        let volume = enclosed_volume(&self.six_node());
+        report.volume_change = volume / volume_before - 1.0;
+        self.restore_volume(volume_before);
+        report.max_shift = self.max_distance_from(&reference);
+        report
+    }
+
+    /// [`Self::remesh`] of an open part of a closed surface `whole` (whose
+    /// thickness and curvature set the target sizes): the vertices marked in
+    /// `locked` (the part's boundary among them) neither move nor go, and no edge
+    /// joins two of them anew. The enclosed volume is not restored (the part
+    /// encloses none), nor are unused points dropped: vertex `v` stays `v`, new
+    /// ones come after the old.
+    pub fn remesh_part(
+        &mut self,
+        whole: &CurvedSurface,
+        h: f64,
+        locked: &[bool],
+    ) -> SurfaceRemeshReport {
+        let size = SizeField::new(whole, h);
+        let reference = ReferenceSurface::new(self.six_node(), h);
+        let mut report = self.improve(&size, &reference, locked);
+        if report.changed() {
+            self.triangles.retain(|t| t[0] != u32::MAX);
+            report.max_shift = self.max_distance_from(&reference);
+        }
+        report
+    }
+
+    /// Passes of split, collapse, flip and smoothing (module docs), `locked`
+    /// vertices kept.
+    fn improve(
+        &mut self,
+        size: &SizeField,
+        reference: &ReferenceSurface,
+        locked: &[bool],
+    ) -> SurfaceRemeshReport {
+        let mut report = SurfaceRemeshReport::default();
         let mut touched: HashSet<u32> = HashSet::new();
         for _ in 0..PASSES {
-            let splits = self.split_pass(&size, &mut touched);
-            let collapses = self.collapse_pass(&size, &reference, &mut touched);
-            let flips = self.flip_pass(&size, &reference, &mut touched);
-            let moves = self.smooth_pass(&size, &reference, &touched);
+            let splits = self.split_pass(size, &mut touched);
+            let collapses = self.collapse_pass(size, reference, locked, &mut touched);
+            let flips = self.flip_pass(size, reference, locked, &mut touched);
+            touched.retain(|&v| !is_locked(locked, v));
+            let moves = self.smooth_pass(size, reference, &touched);
             report.splits += splits;
             report.collapses += collapses;
             report.flips += flips;
@@ -552,21 +600,17 @@ impl CurvedSurface {
             }
         }
         // End Delaunay: smoothing may have left a pair to flip.
-        report.flips += self.flip_pass(&size, &reference, &mut touched);
-        if !report.changed() {
-            return report;
-        }
-        self.compact();
-        let volume = enclosed_volume(&self.six_node());
-        report.volume_change = volume / volume_before - 1.0;
-        self.restore_volume(volume_before);
-        report.max_shift = self
-            .points
-            .iter()
-            .chain(self.edge_nodes.values())
-            .map(|&p| norm(sub(reference.closest_point(p), p)))
-            .fold(0.0, f64::max);
+        report.flips += self.flip_pass(size, reference, locked, &mut touched);
         report
+    }
+
+    /// Largest distance of a node of the triangles from `reference`.
+    fn max_distance_from(&self, reference: &ReferenceSurface) -> f64 {
+        self.six_node()
+            .iter()
+            .flatten()
+            .map(|&p| norm(sub(reference.closest_point(p), p)))
+            .fold(0.0, f64::max)
     }
 
     /// Splits the edges that [`Self::wants_split`], longest first, at most one per
@@ -601,10 +645,34 @@ impl CurvedSurface {
     /// Splits edge `(a, b)` (running `a → b` in `t1`, `b → a` in `t2`) exactly at
     /// its node; returns the new vertex.
     fn split(&mut self, a: u32, b: u32, t1: usize, t2: usize) -> u32 {
+        self.split_at(a, b, t1, t2, 0.5)
+    }
+
+    /// Splits edge `(a, b)` at the point `s` of its curve (0 at `a`), exactly: a
+    /// sub-triangle of a six-node triangle cut from a vertex to a point of the
+    /// opposite edge is an affine image of the reference triangle, so its nodes
+    /// (the curve at `s/2` and `(1 + s)/2`, the triangle's map at the middle of
+    /// the new edge) give the same quadratic surface. `None` if the edge is not
+    /// between two triangles.
+    pub fn split_edge_at(&mut self, a: u32, b: u32, s: f64) -> Option<u32> {
+        let owner = |p: u32, q: u32| {
+            self.triangles
+                .iter()
+                .position(|t| (0..3).any(|i| t[i] == p && t[(i + 1) % 3] == q))
+        };
+        let (t1, t2) = (owner(a, b)?, owner(b, a)?);
+        Some(self.split_at(a, b, t1, t2, s))
+    }
+
+    fn split_at(&mut self, a: u32, b: u32, t1: usize, t2: usize, s: f64) -> u32 {
         let m = self.points.len() as u32;
-        let quarter = self.edge_curve(a, b, 0.25);
-        let three_quarters = self.edge_curve(a, b, 0.75);
-        let mid = self.edge_nodes[&key(a, b)];
+        let first_half = self.edge_curve(a, b, 0.5 * s);
+        let second_half = self.edge_curve(a, b, 0.5 * (1.0 + s));
+        let point = if s == 0.5 {
+            self.edge_nodes[&key(a, b)]
+        } else {
+            self.edge_curve(a, b, s)
+        };
         let halves: Vec<(usize, [u32; 3], Point)> = [t1, t2]
             .into_iter()
             .map(|t| {
@@ -613,13 +681,15 @@ impl CurvedSurface {
                     .find(|&i| key(tri[i], tri[(i + 1) % 3]) == key(a, b))
                     .expect("the split edge is in the triangle");
                 let r = [tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]];
-                (t, r, self.triangle_map(r, [0.25, 0.25, 0.5]))
+                // The new vertex's weight on r[0] and r[1].
+                let (w0, w1) = if r[0] == a { (1.0 - s, s) } else { (s, 1.0 - s) };
+                (t, r, self.triangle_map(r, [0.5 * w0, 0.5 * w1, 0.5]))
             })
             .collect();
-        self.points.push(mid);
+        self.points.push(point);
         self.edge_nodes.remove(&key(a, b));
-        self.edge_nodes.insert(key(a, m), quarter);
-        self.edge_nodes.insert(key(m, b), three_quarters);
+        self.edge_nodes.insert(key(a, m), first_half);
+        self.edge_nodes.insert(key(m, b), second_half);
         for (t, [p, q, c], towards_c) in halves {
             self.edge_nodes.insert(key(m, c), towards_c);
             self.triangles[t] = [p, m, c];
@@ -634,6 +704,7 @@ impl CurvedSurface {
         &mut self,
         size: &SizeField,
         reference: &ReferenceSurface,
+        fixed: &[bool],
         touched: &mut HashSet<u32>,
     ) -> usize {
         let adj = Adjacency::new(self);
@@ -655,12 +726,20 @@ impl CurvedSurface {
                 continue;
             }
             let (na, nb) = (adj.neighbours(self, a), adj.neighbours(self, b));
-            // Keep the end point with more neighbours, remove the other.
-            let (keep, gone, n_keep, n_gone) = if na.len() >= nb.len() {
+            // Keep the end point with more neighbours (or the fixed one), remove
+            // the other; a fixed vertex never goes, nor is it joined to another.
+            let (fa, fb) = (is_locked(fixed, a), is_locked(fixed, b));
+            if fa && fb {
+                continue;
+            }
+            let (keep, gone, n_keep, n_gone) = if fa || (!fb && na.len() >= nb.len()) {
                 (a, b, &na, &nb)
             } else {
                 (b, a, &nb, &na)
             };
+            if is_locked(fixed, keep) && n_gone.iter().any(|&w| w != keep && is_locked(fixed, w)) {
+                continue;
+            }
             if self
                 .try_collapse(size, &adj, keep, gone, n_keep, n_gone, reference)
                 .is_some()
@@ -752,6 +831,7 @@ impl CurvedSurface {
         &mut self,
         size: &SizeField,
         reference: &ReferenceSurface,
+        fixed: &[bool],
         touched: &mut HashSet<u32>,
     ) -> usize {
         let mut adj = Adjacency::new(self);
@@ -765,7 +845,11 @@ impl CurvedSurface {
             };
             let c = third(self.triangles[t1], a, b);
             let d = third(self.triangles[t2], b, a);
-            if c == d || adj.owner.contains_key(&(c, d)) || adj.owner.contains_key(&(d, c)) {
+            if c == d
+                || adj.owner.contains_key(&(c, d))
+                || adj.owner.contains_key(&(d, c))
+                || (is_locked(fixed, c) && is_locked(fixed, d))
+            {
                 continue;
             }
             let [pa, pb, pc, pd] = [a, b, c, d].map(|v| self.points[v as usize]);
@@ -908,8 +992,14 @@ impl CurvedSurface {
     /// Shifts every node along its normal until the enclosed volume is `target`
     /// (to round-off; each shift gains about three digits).
     pub fn restore_volume(&mut self, target: f64) {
+        self.restore_volume_fixing(target, &[]);
+    }
+
+    /// [`Self::restore_volume`] with the vertices marked in `fixed`, and the
+    /// nodes of the edges between two of them, left where they are.
+    pub fn restore_volume_fixing(&mut self, target: f64, fixed: &[bool]) {
         for _ in 0..VOLUME_ITERATIONS {
-            if self.shift_to_volume(target) < 1e-14 {
+            if self.shift_to_volume(target, fixed) < 1e-14 {
                 break;
             }
         }
@@ -917,7 +1007,7 @@ impl CurvedSurface {
 
     /// Moves every node along its normal by `(V_target − V)/A` (`A` the area);
     /// returns `|V_target − V|/V_target` before the move.
-    fn shift_to_volume(&mut self, target: f64) -> f64 {
+    fn shift_to_volume(&mut self, target: f64, fixed: &[bool]) -> f64 {
         let mut vertex_normal = vec![[0.0; 3]; self.points.len()];
         let mut edge_normal: HashMap<[u32; 2], Point> = HashMap::new();
         let mut area = 0.0;
@@ -949,11 +1039,15 @@ impl CurvedSurface {
                 }
             }
         };
-        for (p, n) in self.points.iter_mut().zip(&vertex_normal) {
-            shift(p, *n);
+        for (v, (p, n)) in self.points.iter_mut().zip(&vertex_normal).enumerate() {
+            if !is_locked(fixed, v as u32) {
+                shift(p, *n);
+            }
         }
         for (e, p) in self.edge_nodes.iter_mut() {
-            shift(p, edge_normal[e]);
+            if !(is_locked(fixed, e[0]) && is_locked(fixed, e[1])) {
+                shift(p, edge_normal[e]);
+            }
         }
         miss
     }

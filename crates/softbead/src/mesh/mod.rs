@@ -27,6 +27,7 @@ pub mod bins;
 pub mod edge_removal;
 mod error;
 pub mod gmsh;
+pub mod inversion;
 pub mod mesher;
 pub mod periodic;
 pub mod quadratic;
