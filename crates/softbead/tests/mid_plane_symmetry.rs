@@ -61,3 +61,36 @@ fn the_unsymmetric_mesh_of_the_same_sizes_lets_it_drift() {
     );
     assert!(y.abs() > 1e-6, "y_c/H = {y:e}");
 }
+
+#[test]
+fn a_remesh_keeps_the_point_symmetry() {
+    use softbead::mesh::inversion::Inversion;
+    // Oldroyd-B, Wi 2, with the mesh rebuilt twice by hand; each new mesh is
+    // mapped onto itself by the inversion, and the particle stays put.
+    let params = Parameters {
+        liquid: Liquid::Viscoelastic(Giesekus::new(2.0, 0.0, 0.5)),
+        capillary: 0.02,
+        mesh: common::migration_case_mesh(),
+        ..Parameters::default()
+    };
+    let height = params.height();
+    let h = params.mesh.at_particle;
+    let mut sim = Simulation::new(params).expect("meshes");
+    for round in 0..2 {
+        for _ in 0..15 {
+            sim.step().expect("steps");
+        }
+        sim.remesh().expect("remeshes");
+        let inversion = Inversion::of_box(&sim.state.mesh.linear.domain);
+        inversion
+            .vertex_images(&sim.state.mesh, 1e-9 * h)
+            .unwrap_or_else(|e| panic!("remesh {round}: {e}"));
+    }
+    for _ in 0..10 {
+        sim.step().expect("steps");
+    }
+    assert_eq!(sim.state.num_remeshes, 2);
+    let y = sim.shape().centroid[1] / height;
+    println!("y_c/H after two symmetric remeshes: {y:e}");
+    assert!(y.abs() < 1.6e-7, "y_c/H = {y:e}");
+}

@@ -43,7 +43,12 @@ fn take() -> Vec<String> {
 fn a_failing_mesher_is_tried_again_and_every_attempt_is_logged() {
     log::set_logger(&LOGGER).expect("the only logger");
     log::set_max_level(LevelFilter::Info);
-    let mut sim = Simulation::new(common::tiny_case()).expect("meshes");
+    // The unsymmetric mesh: the attempts counted are those without the symmetry.
+    let params = softbead::sim::Parameters {
+        point_symmetric_mesh: false,
+        ..common::tiny_case()
+    };
+    let mut sim = Simulation::new(params).expect("meshes");
     take();
 
     // The first two attempts fail (Delaunay, then HXT); the third passes.

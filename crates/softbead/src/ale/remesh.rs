@@ -41,9 +41,13 @@
 
 use super::jacobian::JacobianSamples;
 use super::surface_remesh::{CurvedSurface, SurfaceRemeshReport};
+use super::symmetric_surface::remesh_symmetric;
+use crate::mesh::gmsh::Gmsh;
+use crate::mesh::inversion::Inversion;
 use crate::mesh::mesher::{MeshError, MeshSizes, Mesher};
 use crate::mesh::quality::cell_quality;
 use crate::mesh::surface::SurfaceMesh;
+use crate::mesh::symmetric_remesh::PointSymmetric;
 use crate::mesh::{Point, QuadraticMesh, Subdomain, TetMesh, TET_EDGES, TET_FACES};
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
@@ -54,6 +58,12 @@ pub enum RemeshError {
     /// No face of the old mesh separates a particle cell from a matrix cell.
     #[error("the old mesh has no particle surface (no face between a particle and a matrix cell)")]
     NoParticleSurface,
+    /// A remesh that was to keep the point symmetry could not.
+    #[error("the remesh could not keep the point symmetry: {reason}")]
+    Asymmetric {
+        /// Why.
+        reason: String,
+    },
     /// The mesher failed (e.g. the deformed surface came too close to a wall, or
     /// intersects itself).
     #[error("meshing around the current particle surface failed: {0}")]
@@ -197,6 +207,75 @@ pub fn remesh(
     }
     let mut curved = curved_surface(old, &old_faces);
     let surface_report = curved.remesh(sizes.at_particle);
+    mesh_around(old, &curved, surface_report, mesher, sizes, min_quality)
+}
+
+/// [`remesh`] keeping the point symmetry of a mid-plane particle: the surface is
+/// improved symmetrically ([`super::symmetric_surface`]), gmsh meshes half the
+/// box around it ([`PointSymmetric`]), and the repaired mesh is checked to be
+/// mapped onto itself by the inversion and made so exactly
+/// ([`Inversion::symmetrize`]). `Ok(None)` if the old particle surface is not
+/// point-symmetric about the box centre (a particle off the mid-plane, a mesh
+/// made without the symmetry); [`RemeshError::Asymmetric`] if the symmetry could
+/// not be kept.
+pub fn remesh_point_symmetric(
+    old: &QuadraticMesh,
+    gmsh: &Gmsh,
+    sizes: &MeshSizes,
+    min_quality: f64,
+) -> Result<Option<Remeshed>, RemeshError> {
+    let old_faces = interface_faces(&old.linear);
+    if old_faces.is_empty() {
+        return Err(RemeshError::NoParticleSurface);
+    }
+    let curved = curved_surface(old, &old_faces);
+    let inversion = Inversion::of_box(&old.linear.domain);
+    let h = sizes.at_particle;
+    if inversion
+        .images(&curved.points, SYMMETRY_TOLERANCE * h)
+        .is_err()
+    {
+        return Ok(None);
+    }
+    let asymmetric = |reason: String| RemeshError::Asymmetric { reason };
+    let (curved, surface_report) =
+        remesh_symmetric(&curved, &inversion, h).map_err(|e| asymmetric(e.to_string()))?;
+    let mut remeshed = mesh_around(
+        old,
+        &curved,
+        surface_report,
+        &PointSymmetric(gmsh),
+        sizes,
+        min_quality,
+    )?;
+    let image = inversion
+        .vertex_images(&remeshed.mesh, SYMMETRY_TOLERANCE * h)
+        .map_err(|e| asymmetric(format!("the repaired mesh: {e}")))?;
+    let moved = inversion.symmetrize(&mut remeshed.mesh, &image);
+    let health = mesh_health(&remeshed.mesh);
+    if !(health.min_radius_ratio >= min_quality && health.min_relative_det_j > 0.0) {
+        return Err(asymmetric(format!(
+            "made symmetric (nodes moved by up to {moved:.2e}), the mesh falls to radius \
+             ratio {:.4}, det J ratio {:.4}",
+            health.min_radius_ratio, health.min_relative_det_j
+        )));
+    }
+    Ok(Some(remeshed))
+}
+
+/// Tolerance of the vertex pairing of a point-symmetric remesh, relative to the
+/// particle mesh size.
+const SYMMETRY_TOLERANCE: f64 = 1e-4;
+
+/// The volume mesh around the improved surface `curved` (module docs, steps 2–6).
+fn mesh_around(
+    old: &QuadraticMesh,
+    curved: &CurvedSurface,
+    surface_report: SurfaceRemeshReport,
+    mesher: &dyn Mesher,
+    sizes: &MeshSizes,
+    min_quality: f64,
+) -> Result<Remeshed, RemeshError> {
     let surface = curved.flat();
     // A first mesh with bad cells spanning four surface vertices (flat slivers
     // under a convex surface, the thin tips of a strongly deformed particle) is
@@ -207,7 +286,7 @@ pub fn remesh(
         h.min_radius_ratio.min(h.min_relative_det_j)
     };
     let build =
-        |inside: &[Point]| volume_mesh(old, &curved, &surface, mesher, sizes, min_quality, inside);
+        |inside: &[Point]| volume_mesh(old, curved, &surface, mesher, sizes, min_quality, inside);
     let (mesh, repair_volume_change) = match build(&[]) {
         Ok((mesh, change, inside)) if inside.is_empty() => (mesh, change),
         Ok((mesh, change, inside)) => match build(&inside) {

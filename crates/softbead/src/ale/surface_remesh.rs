@@ -682,7 +682,11 @@ impl CurvedSurface {
                     .expect("the split edge is in the triangle");
                 let r = [tri[i], tri[(i + 1) % 3], tri[(i + 2) % 3]];
                 // The new vertex's weight on r[0] and r[1].
-                let (w0, w1) = if r[0] == a { (1.0 - s, s) } else { (s, 1.0 - s) };
+                let (w0, w1) = if r[0] == a {
+                    (1.0 - s, s)
+                } else {
+                    (s, 1.0 - s)
+                };
                 (t, r, self.triangle_map(r, [0.5 * w0, 0.5 * w1, 0.5]))
             })
             .collect();

@@ -7,12 +7,14 @@
 //! surface it returns is not symmetric. Here it works on one half instead, and the
 //! other half is its image:
 //!
-//! 1. the vertices are paired with their images (within `10⁻⁶ h`) and the
-//!    surface is made exactly symmetric;
+//! 1. the vertices are paired with their images (within `10⁻⁴ h`: the
+//!    solvers' tolerances leave a symmetric run's surface symmetric to about
+//!    `10⁻⁶ h`) and the surface is made exactly symmetric;
 //! 2. the cut plane `x = c_x`: a vertex whose crossing edges it would cut within
 //!    a quarter of their length from it is moved onto the plane (the closest point
-//!    of the surface to its projection, then `x = c_x` exactly; no two neighbours
-//!    both), and every edge still crossing it is split exactly at the crossing
+//!    of the surface to its projection, then `x = c_x` exactly; two neighbours
+//!    only if their edge separates triangles on either side), and every edge
+//!    still crossing it is split exactly at the crossing
 //!    point ([`CurvedSurface::split_edge_at`]); the cut curve is then a closed
 //!    loop of surface edges in the plane, mapped onto itself by `P`;
 //! 3. the half `x ≥ c_x` is improved with the cut curve's vertices locked
@@ -31,7 +33,7 @@ use crate::mesh::{norm, sub, Point};
 use std::collections::{HashMap, HashSet};
 
 /// Pairing tolerance, relative to the target size.
-const PAIR_TOLERANCE: f64 = 1e-6;
+const PAIR_TOLERANCE: f64 = 1e-4;
 /// A vertex is moved onto the cut plane if the plane cuts one of its edges within
 /// this fraction of the edge's length from it.
 const SNAP_FRACTION: f64 = 0.25;
@@ -81,7 +83,9 @@ pub fn remesh_symmetric(
         .map(|&v| half.points[v as usize])
         .find(|p| p[0] < cx)
     {
-        return fail(format!("the improved half has a vertex at {p:?} across the cut"));
+        return fail(format!(
+            "the improved half has a vertex at {p:?} across the cut"
+        ));
     }
     let mut whole = mirror(&half, &locked, inversion, tolerance)?;
     let on_plane: Vec<bool> = whole.points.iter().map(|p| p[0] == cx).collect();
@@ -192,7 +196,25 @@ fn snap_to_plane(
     let mut moved = 0;
     for (_, v) in candidates {
         let w = image[v as usize];
-        if v > w || on_plane[v as usize] || near[v as usize].iter().any(|&u| on_plane[u as usize])
+        if v > w || on_plane[v as usize] {
+            continue;
+        }
+        // A snapped neighbour `u` makes `(u, v)` an edge in the plane: it must
+        // be an edge of the cut, between triangles on either side.
+        let across = |u: u32| {
+            let mut thirds = s.triangles.iter().filter_map(|t| {
+                (t.contains(&u) && t.contains(&v))
+                    .then(|| t.iter().copied().find(|&x| x != u && x != v))
+                    .flatten()
+            });
+            match (thirds.next(), thirds.next()) {
+                (Some(c), Some(d)) => side(s.points[c as usize]) * side(s.points[d as usize]) < 0.0,
+                _ => false,
+            }
+        };
+        if near[v as usize]
+            .iter()
+            .any(|&u| on_plane[u as usize] && !across(u))
         {
             continue;
         }
@@ -315,7 +337,10 @@ fn half_surface(
         }
     }
     let used: HashSet<u32> = triangles.iter().flatten().copied().collect();
-    if let Some(v) = used.iter().find(|&&v| locked[v as usize] && !next.contains_key(&v)) {
+    if let Some(v) = used
+        .iter()
+        .find(|&&v| locked[v as usize] && !next.contains_key(&v))
+    {
         return fail(format!("vertex {v} touches the cut plane off the cut"));
     }
     let Some(&start) = next.keys().min() else {
@@ -385,7 +410,10 @@ fn mirror(
         .map(|t| t.map(|v| index[v as usize]))
         .collect();
     let mut triangles = own.clone();
-    triangles.extend(own.iter().map(|t| [t[0], t[2], t[1]].map(|v| image[v as usize])));
+    triangles.extend(
+        own.iter()
+            .map(|t| [t[0], t[2], t[1]].map(|v| image[v as usize])),
+    );
     let mut edge_nodes = HashMap::with_capacity(3 * triangles.len());
     for (t, old) in own.iter().zip(&half.triangles) {
         for i in 0..3 {
@@ -442,7 +470,8 @@ mod tests {
         let s = deformed_sphere(c, 0.25, a);
         let inversion = Inversion { centre: c };
         let volume = enclosed_volume(&s.six_node());
-        let (whole, report) = remesh_symmetric(&s, &inversion, 0.25).unwrap_or_else(|e| panic!("{e}"));
+        let (whole, report) =
+            remesh_symmetric(&s, &inversion, 0.25).unwrap_or_else(|e| panic!("{e}"));
         assert!(report.changed(), "{report:?}");
         whole.flat().check_closed_outward().unwrap();
         assert!((enclosed_volume(&whole.six_node()) / volume - 1.0).abs() < 1e-12);
@@ -451,14 +480,23 @@ mod tests {
         for (&[a, b], &node) in &whole.edge_nodes {
             let f = key(image[a as usize], image[b as usize]);
             let q = whole.edge_nodes[&f];
-            assert!(norm(sub(q, inversion.apply(node))) < 1e-12, "edge ({a}, {b})");
+            assert!(
+                norm(sub(q, inversion.apply(node))) < 1e-12,
+                "edge ({a}, {b})"
+            );
         }
         // The cut: vertices on the plane, and no triangle across it.
         let on_plane = whole.points.iter().filter(|p| p[0] == c[0]).count();
         assert!(on_plane >= 8, "{on_plane} vertices on the cut");
         for t in &whole.triangles {
-            let d: Vec<f64> = t.iter().map(|&v| whole.points[v as usize][0] - c[0]).collect();
-            assert!(d.iter().all(|&x| x >= 0.0) || d.iter().all(|&x| x <= 0.0), "{t:?}");
+            let d: Vec<f64> = t
+                .iter()
+                .map(|&v| whole.points[v as usize][0] - c[0])
+                .collect();
+            assert!(
+                d.iter().all(|&x| x >= 0.0) || d.iter().all(|&x| x <= 0.0),
+                "{t:?}"
+            );
         }
         // The nodes stay on the quadratic surface they came from.
         assert!(report.max_shift < 2e-3, "{report:?}");

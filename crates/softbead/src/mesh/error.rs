@@ -116,6 +116,10 @@ pub enum MeshError {
         /// What is wrong.
         reason: &'static str,
     },
+    /// The surface given to the point-symmetric mesher is not point-symmetric about
+    /// the box centre, or not cut by the plane `x = c_x` along its edges.
+    #[error("the particle surface cannot be meshed point-symmetrically: {0}")]
+    NotPointSymmetric(String),
     /// The mesh is inconsistent: inverted cells, holes, faces off the box, volume defects.
     #[error("invalid mesh: {reason}")]
     InvalidMesh {

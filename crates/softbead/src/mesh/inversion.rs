@@ -57,18 +57,11 @@ impl Inversion {
     /// `P v` for each of `points`: the index of the point within `tolerance` (in
     /// every coordinate) of its image.
     pub fn images(&self, points: &[Point], tolerance: f64) -> Result<Vec<u32>, AsymmetryError> {
-        let index = PointIndex::new(points, tolerance);
-        points
-            .iter()
-            .map(|&p| {
-                index
-                    .find(self.apply(p), points)
-                    .ok_or(AsymmetryError::NoImage {
-                        point: p,
-                        tolerance,
-                    })
-            })
-            .collect()
+        let images: Vec<Point> = points.iter().map(|&p| self.apply(p)).collect();
+        match_points(&images, points, tolerance).map_err(|q| AsymmetryError::NoImage {
+            point: self.apply(q),
+            tolerance,
+        })
     }
 
     /// The image of every vertex of `mesh` (within `tolerance`), after checking
@@ -140,6 +133,20 @@ impl Inversion {
         }
         moved
     }
+}
+
+/// For each of `queries`, the index of the point of `points` within `tolerance`
+/// of it (in every coordinate); the first query without one is the error.
+pub fn match_points(
+    queries: &[Point],
+    points: &[Point],
+    tolerance: f64,
+) -> Result<Vec<u32>, Point> {
+    let index = PointIndex::new(points, tolerance);
+    queries
+        .iter()
+        .map(|&q| index.find(q, points).ok_or(q))
+        .collect()
 }
 
 /// Points found again by their quantised coordinates.

@@ -35,6 +35,7 @@ pub mod quality;
 pub mod structured;
 pub mod surface;
 pub mod symmetric;
+pub mod symmetric_remesh;
 
 pub use quadratic::QuadraticMesh;
 

@@ -78,15 +78,15 @@ impl Gmsh {
 
 /// A `.geo` script under construction in gmsh's built-in kernel: named points,
 /// straight lines and arcs about the centre, surfaces from curve loops.
-struct GeoScript {
-    text: String,
-    points: HashMap<&'static str, usize>,
-    curves: HashMap<(&'static str, &'static str), i64>,
+pub(super) struct GeoScript {
+    pub(super) text: String,
+    points: HashMap<String, usize>,
+    curves: HashMap<(String, String), i64>,
     num_surfaces: usize,
 }
 
 impl GeoScript {
-    fn new() -> Self {
+    pub(super) fn new() -> Self {
         GeoScript {
             text: String::new(),
             points: HashMap::new(),
@@ -95,20 +95,21 @@ impl GeoScript {
         }
     }
 
-    fn point(&mut self, name: &'static str, p: Point) {
+    pub(super) fn point(&mut self, name: &str, p: Point) -> usize {
         let n = self.points.len() + 1;
-        self.points.insert(name, n);
+        self.points.insert(name.to_string(), n);
         let _ = writeln!(
             self.text,
             "Point({n}) = {{{:e}, {:e}, {:e}}};",
             p[0], p[1], p[2]
         );
+        n
     }
 
     /// A straight line, or the arc about the centre point `O` with `arc`.
-    fn curve(&mut self, a: &'static str, b: &'static str, arc: bool) {
+    pub(super) fn curve(&mut self, a: &str, b: &str, arc: bool) -> i64 {
         let n = self.curves.len() as i64 + 1;
-        self.curves.insert((a, b), n);
+        self.curves.insert((a.to_string(), b.to_string()), n);
         let (pa, pb) = (self.points[a], self.points[b]);
         if arc {
             let o = self.points["O"];
@@ -116,19 +117,27 @@ impl GeoScript {
         } else {
             let _ = writeln!(self.text, "Line({n}) = {{{pa}, {pb}}};");
         }
+        n
     }
 
     /// The curve from `a` to `b`, negative if it was defined from `b` to `a`.
-    fn edge(&self, a: &'static str, b: &'static str) -> i64 {
-        self.curves
-            .get(&(a, b))
-            .copied()
-            .unwrap_or_else(|| -self.curves[&(b, a)])
+    pub(super) fn edge(&self, a: &str, b: &str) -> i64 {
+        let (a, b) = (a.to_string(), b.to_string());
+        match self.curves.get(&(a.clone(), b.clone())) {
+            Some(&n) => n,
+            None => -self.curves[&(b, a)],
+        }
+    }
+
+    /// Whether a curve joins `a` and `b` (either way).
+    pub(super) fn has_curve(&self, a: &str, b: &str) -> bool {
+        let (a, b) = (a.to_string(), b.to_string());
+        self.curves.contains_key(&(a.clone(), b.clone())) || self.curves.contains_key(&(b, a))
     }
 
     /// The surface bounded by the closed path through `corners` (each step one
     /// curve); on the sphere about `O` if `spherical`, else plane.
-    fn surface(&mut self, corners: &[&'static str], spherical: bool) -> usize {
+    pub(super) fn surface(&mut self, corners: &[&str], spherical: bool) -> usize {
         self.num_surfaces += 1;
         let n = self.num_surfaces;
         let loop_: Vec<String> = (0..corners.len())
@@ -162,12 +171,7 @@ fn symmetric_geo_script(
     sizes: &MeshSizes,
     images: &[Point],
 ) -> String {
-    let (hx, hh, hz, r) = (
-        0.5 * domain.length_x,
-        0.5 * domain.height,
-        0.5 * domain.length_z,
-        radius,
-    );
+    let r = radius;
     let mut g = GeoScript::new();
     let _ = writeln!(
         g.text,
@@ -180,6 +184,52 @@ fn symmetric_geo_script(
         ("Z", [0.0, 0.0, r]),
         ("z", [0.0, 0.0, -r]),
         ("X", [r, 0.0, 0.0]),
+    ] {
+        g.point(name, p);
+    }
+    half_box_points(&mut g, domain);
+    // The circle of the cut x = 0, the meridians, the diameter split at O.
+    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
+        g.curve(a, b, true);
+    }
+    for b in ["Y", "Z", "y", "z"] {
+        g.curve("X", b, true);
+    }
+    for (a, b) in [("Z", "O"), ("O", "z"), ("a0m", "z"), ("Z", "a0p")] {
+        g.curve(a, b, false);
+    }
+    half_box_curves(&mut g);
+    let mut hemisphere = Vec::new();
+    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
+        hemisphere.push(g.surface(&["X", a, b], true));
+    }
+    let disc = [
+        g.surface(&["z", "Y", "Z", "O"], false),
+        g.surface(&["Z", "y", "z", "O"], false),
+    ];
+    let cut = [
+        g.surface(&["a0m", "z", "Y", "Z", "a0p", "aup", "aum"], false),
+        g.surface(&["a0p", "Z", "y", "z", "a0m", "alm", "alp"], false),
+    ];
+    let outer = half_box_surfaces(&mut g);
+    write_volumes(&mut g.text, &hemisphere, disc, cut, &outer, domain);
+    size_field(&mut g.text, radius, sizes, images);
+    g.text
+}
+
+/// The faces of the half box `x ≥ 0` but the cut `x = 0`: `x = Lx/2` split at
+/// `y = 0` (upper half, lower half), the lower and upper walls, `z = −Lz/2` and
+/// `z = +Lz/2`.
+pub(super) struct HalfBoxFaces([usize; 6]);
+
+/// The points of the half box (names in [`symmetric_geo_script`]'s docs).
+pub(super) fn half_box_points(g: &mut GeoScript, domain: &BoxDomain) {
+    let (hx, hh, hz) = (
+        0.5 * domain.length_x,
+        0.5 * domain.height,
+        0.5 * domain.length_z,
+    );
+    for (name, p) in [
         ("alm", [0.0, -hh, -hz]),
         ("alp", [0.0, -hh, hz]),
         ("aum", [0.0, hh, -hz]),
@@ -196,25 +246,15 @@ fn symmetric_geo_script(
     ] {
         g.point(name, p);
     }
-    // The circle of the cut x = 0, the meridians, the diameter split at O.
-    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
-        g.curve(a, b, true);
-    }
-    for b in ["Y", "Z", "y", "z"] {
-        g.curve("X", b, true);
-    }
+}
+
+/// The edges of the half box: `x = Lx/2` split at `y = 0` (and that line at
+/// `z = 0`), the faces `x = 0` and `x = Lx/2` split at `y = 0` on `z = ±Lz/2`,
+/// and the edges along x.
+pub(super) fn half_box_curves(g: &mut GeoScript) {
     for (a, b) in [
-        ("Z", "O"),
-        ("O", "z"),
-        ("a0m", "z"),
-        ("Z", "a0p"),
         ("b0m", "b00"),
         ("b00", "b0p"),
-    ] {
-        g.curve(a, b, false);
-    }
-    // The edges of the faces x = 0 and x = Lx/2 (split at y = 0 on z = ±Lz/2).
-    for (a, b) in [
         ("alm", "a0m"),
         ("a0m", "aum"),
         ("alp", "a0p"),
@@ -227,10 +267,6 @@ fn symmetric_geo_script(
         ("b0p", "bup"),
         ("blm", "blp"),
         ("bum", "bup"),
-    ] {
-        g.curve(a, b, false);
-    }
-    for (a, b) in [
         ("alm", "blm"),
         ("alp", "blp"),
         ("aum", "bum"),
@@ -240,42 +276,55 @@ fn symmetric_geo_script(
     ] {
         g.curve(a, b, false);
     }
-    let mut hemisphere = Vec::new();
-    for (a, b) in [("Y", "Z"), ("Z", "y"), ("y", "z"), ("z", "Y")] {
-        hemisphere.push(g.surface(&["X", a, b], true));
-    }
-    let disc_up = g.surface(&["z", "Y", "Z", "O"], false);
-    let disc_down = g.surface(&["Z", "y", "z", "O"], false);
-    let cut_up = g.surface(&["a0m", "z", "Y", "Z", "a0p", "aup", "aum"], false);
-    let cut_down = g.surface(&["a0p", "Z", "y", "z", "a0m", "alm", "alp"], false);
-    let far_up = g.surface(&["b0m", "b00", "b0p", "bup", "bum"], false);
-    let far_down = g.surface(&["b0p", "b00", "b0m", "blm", "blp"], false);
-    let lower_wall = g.surface(&["alm", "blm", "blp", "alp"], false);
-    let upper_wall = g.surface(&["aum", "bum", "bup", "aup"], false);
-    let z_lo = g.surface(&["alm", "blm", "b0m", "bum", "aum", "a0m"], false);
-    let z_hi = g.surface(&["alp", "blp", "b0p", "bup", "aup", "a0p"], false);
+}
+
+/// The faces of [`HalfBoxFaces`], in its order.
+pub(super) fn half_box_surfaces(g: &mut GeoScript) -> HalfBoxFaces {
+    HalfBoxFaces([
+        g.surface(&["b0m", "b00", "b0p", "bup", "bum"], false),
+        g.surface(&["b0p", "b00", "b0m", "blm", "blp"], false),
+        g.surface(&["alm", "blm", "blp", "alp"], false),
+        g.surface(&["aum", "bum", "bup", "aup"], false),
+        g.surface(&["alm", "blm", "b0m", "bum", "aum", "a0m"], false),
+        g.surface(&["alp", "blp", "b0p", "bup", "aup", "a0p"], false),
+    ])
+}
+
+/// The two volumes (the liquid bounded by the particle's half surface `particle`,
+/// the cut's two halves `cut` and the box faces `outer`; the half particle by
+/// `particle` and the disc's two halves `disc`), their physical groups, and the
+/// periodic copies: the lower halves of the disc, the cut and `x = Lx/2` are the
+/// images of the upper under the rotation by π about the x axis, `z = +Lz/2` the
+/// translate of `z = −Lz/2`.
+pub(super) fn write_volumes(
+    w: &mut String,
+    particle: &[usize],
+    disc: [usize; 2],
+    cut: [usize; 2],
+    outer: &HalfBoxFaces,
+    domain: &BoxDomain,
+) {
+    let [far_up, far_down, _, _, z_lo, z_hi] = outer.0;
     let list = |v: &[usize]| {
         v.iter()
             .map(|s| s.to_string())
             .collect::<Vec<_>>()
             .join(", ")
     };
-    let mut liquid = hemisphere.clone();
-    liquid.extend([
-        cut_up, cut_down, far_up, far_down, lower_wall, upper_wall, z_lo, z_hi,
-    ]);
-    let mut particle = hemisphere;
-    particle.extend([disc_up, disc_down]);
-    let w = &mut g.text;
+    let mut liquid = particle.to_vec();
+    liquid.extend(cut);
+    liquid.extend(outer.0);
+    let mut solid = particle.to_vec();
+    solid.extend(disc);
     let _ = writeln!(w, "Surface Loop(1) = {{{}}};", list(&liquid));
     let _ = writeln!(w, "Volume(1) = {{1}}; // matrix");
-    let _ = writeln!(w, "Surface Loop(2) = {{{}}};", list(&particle));
+    let _ = writeln!(w, "Surface Loop(2) = {{{}}};", list(&solid));
     let _ = writeln!(w, "Volume(2) = {{2}}; // particle");
     let _ = writeln!(w, "Physical Volume({MATRIX_VOLUME}) = {{1}};");
     let _ = writeln!(w, "Physical Volume({PARTICLE_VOLUME}) = {{2}};");
     // Rotation by π about the x axis: (x, y, z) ↦ (x, −y, −z).
     let rotation = "{1, 0, 0, 0, 0, -1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 1}";
-    for (image, original) in [(disc_down, disc_up), (cut_down, cut_up), (far_down, far_up)] {
+    for (image, original) in [(disc[1], disc[0]), (cut[1], cut[0]), (far_down, far_up)] {
         let _ = writeln!(
             w,
             "Periodic Surface {{{image}}} = {{{original}}} Affine {rotation};"
@@ -286,8 +335,6 @@ fn symmetric_geo_script(
         "Periodic Surface {{{z_hi}}} = {{{z_lo}}} Translate {{0, 0, {:e}}};",
         domain.length_z
     );
-    size_field(w, radius, sizes, images);
-    g.text
 }
 
 /// The size field and meshing options (module docs).
@@ -392,7 +439,10 @@ impl PlaneIndex {
 /// The whole mesh from gmsh's half (module docs): coordinates snapped and made
 /// exactly symmetric on the planes that `P` maps into themselves, the half's image
 /// added, the particle surface extracted and its points put first.
-fn assemble_symmetric(domain: &BoxDomain, msh: &Msh) -> Result<(TetMesh, SurfaceMesh), String> {
+pub(super) fn assemble_symmetric(
+    domain: &BoxDomain,
+    msh: &Msh,
+) -> Result<(TetMesh, SurfaceMesh), String> {
     let tol = domain.tolerance();
     let half = [
         0.5 * domain.length_x,

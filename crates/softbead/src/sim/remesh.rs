@@ -29,6 +29,9 @@ pub const REMESH_ATTEMPTS: [(VolumeAlgorithm, f64, f64); 5] = [
     (VolumeAlgorithm::Hxt, 1.0, 0.2),
 ];
 
+/// The particle size factors of the point-symmetric remesh's attempts.
+const SYMMETRIC_SIZE_FACTORS: [f64; 3] = [1.0, 0.9, 1.1];
+
 /// At a remesh, new particle vertices may lie this fraction of the particle mesh
 /// size outside the old particle and still take the closest old value (the
 /// surface remesh and the fold repair move the surface by much less).
@@ -134,6 +137,15 @@ impl Simulation {
     fn fresh_mesh(&self) -> Result<(f64, Remeshed), SimulationError> {
         let good_det_j = self.params.remesh_quality;
         let mut best: Option<(f64, Remeshed)> = None;
+        if self.params.point_symmetric_mesh {
+            if let Some(r) = self.point_symmetric_attempt() {
+                let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
+                if det_j >= good_det_j {
+                    return Ok((det_j, r));
+                }
+                best = Some((det_j, r));
+            }
+        }
         let mut last_error = None;
         for (attempt, &(volume_algorithm, _, quality_factor)) in REMESH_ATTEMPTS.iter().enumerate()
         {
@@ -169,6 +181,35 @@ impl Simulation {
             (None, Some(e)) => Err(e.into()),
             (None, None) => Err(RemeshError::NoParticleSurface.into()),
         }
+    }
+
+    /// A remesh that keeps the point symmetry of a mid-plane particle's mesh
+    /// ([`crate::ale::remesh::remesh_point_symmetric`]), if the mesh has it and
+    /// the attempt succeeds; a failure is logged.
+    fn point_symmetric_attempt(&self) -> Option<Remeshed> {
+        let mut last_error = None;
+        for size_factor in SYMMETRIC_SIZE_FACTORS {
+            let mut sizes = self.params.mesh;
+            sizes.at_particle *= size_factor;
+            match crate::ale::remesh::remesh_point_symmetric(
+                &self.state.mesh,
+                &self.params.mesher(),
+                &sizes,
+                self.params.min_quality,
+            ) {
+                Ok(remeshed) => return remeshed,
+                Err(e) => last_error = Some(e),
+            }
+        }
+        if let Some(e) = last_error {
+            log::warn!(
+                "remesh at step {}: the point-symmetric mesh failed ({e}); the new mesh is \
+                 not point-symmetric, so a mid-plane particle is no longer held there by \
+                 the symmetry",
+                self.state.step
+            );
+        }
+        None
     }
 
     /// Attempt `attempt` of [`REMESH_ATTEMPTS`] (0-based), logged if it fails
