@@ -119,12 +119,12 @@ fn surface_points_first(
     ))
 }
 
-/// The half of `particle` on the side `x ≥ c_x` (its triangles) and its cut
-/// loop, in the triangles' orientation (`next[a] = b` for each cut edge `a → b`).
-fn half_and_cut(
-    particle: &SurfaceMesh,
-    cx: f64,
-) -> Result<(Vec<[u32; 3]>, HashMap<u32, u32>), String> {
+/// The triangles of one half of a surface, and its cut loop (`next[a] = b` for
+/// each cut edge `a → b`, in the triangles' orientation).
+type HalfAndCut = (Vec<[u32; 3]>, HashMap<u32, u32>);
+
+/// The half of `particle` on the side `x ≥ c_x` and its cut loop.
+fn half_and_cut(particle: &SurfaceMesh, cx: f64) -> Result<HalfAndCut, String> {
     let side = |v: u32| particle.points[v as usize][0] - cx;
     let half: Vec<[u32; 3]> = particle
         .triangles
@@ -418,4 +418,27 @@ fn size_field(w: &mut String, q: [[f64; 3]; 3], sizes: &MeshSizes, images: &[Poi
     let _ = writeln!(w, "Mesh.Algorithm3D = 1; // Delaunay");
     let _ = writeln!(w, "Mesh.Optimize = 1;");
     let _ = writeln!(w, "Mesh.MeshSizeFactor = {factor:e};");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_moment_ellipsoid_of_a_stretched_sphere_is_its_ellipsoid() {
+        let centre = [0.5, 0.0, -1.0];
+        let mut s = SurfaceMesh::sphere([0.0; 3], 1.0, 0.1).expect("sphere");
+        for p in &mut s.points {
+            *p = [centre[0] + 1.5 * p[0], p[1] / 1.5, centre[2] + p[2]];
+        }
+        let q = moment_ellipsoid(&s, centre);
+        // Q = diag(1/a²) for semi-axes (1.5, 1/1.5, 1), to the polyhedron's error.
+        let expected = [1.0 / 2.25, 2.25, 1.0];
+        for i in 0..3 {
+            assert!((q[i][i] / expected[i] - 1.0).abs() < 0.02, "{q:?}");
+            for j in (0..3).filter(|&j| j != i) {
+                assert!(q[i][j].abs() < 1e-3, "{q:?}");
+            }
+        }
+    }
 }
