@@ -20,7 +20,7 @@ use softbead::io::csv::{read_csv, CsvWriter};
 use softbead::io::vtu::{PvdIndex, SurfaceWriter, VtuMesh, VtuSurface, VtuWriter};
 use softbead::io::write_atomic;
 use softbead::mesh::Subdomain;
-use softbead::physics::tensor::{Sym3, SYM_IDENTITY};
+use softbead::tensor::{Sym3, SYM_IDENTITY};
 use softbead::run::CheckpointError;
 pub use softbead::run::{Bookkeeping, Checkpoint, OutputEntry, SeriesRow, SERIES_COLUMNS};
 use softbead::sim::{Parameters, Simulation, State};

@@ -22,8 +22,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use softbead::mesh::Subdomain;
-use softbead::physics::spectral::sym_exp;
-use softbead::physics::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
+use softbead::tensor::spectral::sym_exp;
+use softbead::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
 use softbead::run::{
     step_plan, Bookkeeping, Observer, OutputEntry, Outputs, Run, RunError, SeriesRow,
 };

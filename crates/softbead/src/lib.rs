@@ -5,7 +5,8 @@
 //! The mathematics it implements, with references: docs/THEORY.md.
 //!
 //! Layers, from the ground up (an import may only run down this list):
-//! - [`la`], [`mesh`]: sparse linear algebra; tetrahedral meshes, periodicity, meshers;
+//! - [`la`], [`mesh`], [`tensor`]: sparse linear algebra; tetrahedral meshes,
+//!   periodicity, meshers; small 3×3 and symmetric tensors;
 //! - [`fem`]: quadrature, P1/P2 elements, dofmaps, assembly, element kernels;
 //! - [`physics`], [`ale`], [`analysis`]: constitutive models; mesh motion,
 //!   remeshing and field transfer; particle shape metrics;
@@ -31,4 +32,5 @@ pub mod mesh;
 pub mod physics;
 pub mod run;
 pub mod sim;
+pub mod tensor;
 pub mod verification;

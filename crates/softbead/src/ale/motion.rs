@@ -31,14 +31,15 @@
 //!   faces. The stiffness uses the geometry of the last remesh, so it is factorised
 //!   once per mesh. Interior edge nodes stay at their edge midpoints (affine cells).
 
-use crate::fem::assembly::{Colouring, SharedSink};
+use crate::fem::assembly::{assemble, Colouring, ElementBlock, SharedTarget};
 use crate::fem::element::{
-    affine_jacobian, invert3, p2_triangle, p2_triangle_tangents, MapAtPoint, BARYCENTRIC_GRAD,
+    affine_jacobian, p2_triangle, p2_triangle_tangents, MapAtPoint, BARYCENTRIC_GRAD,
 };
 use crate::fem::quadrature::Quadrature;
 use crate::la::direct::{DirectError, SparseLu, SymmetricDirectSolver};
 use crate::la::{CsrMatrix, SparsityPattern};
 use crate::mesh::{cross, dot, norm, periodic::PeriodicMap, sub, FaceTag, Point, QuadraticMesh};
+use crate::tensor::invert3;
 use std::sync::Arc;
 
 /// Fixed data of the mesh motion on one mesh.
@@ -146,30 +147,41 @@ impl MeshMotion {
             nv,
         );
         {
-            let sink = SharedSink::new(Some(&mut stiffness), None);
-            let coupling_sink = SharedSink::new(Some(&mut coupling), None);
-            colouring.for_each(|c| {
-                // Element stiffness k·|K|·∇φi·∇φj with k = 1/|K|: small cells are stiffer.
-                let (_, grads) = p1_gradients(lin.cells[c].map(|v| reference[v as usize]));
-                let cell = lin.cells[c];
+            let target = SharedTarget::new(Some(&mut stiffness), None);
+            let coupling_target = SharedTarget::new(Some(&mut coupling), None);
+            // Element stiffness k·|K|·∇φi·∇φj with k = 1/|K|: small cells are stiffer.
+            let kernel = |c: usize, local: &mut ElementBlock<4, 0>| {
+                local.dofs = lin.cells[c];
+                let (_, grads) = p1_gradients(local.dofs.map(|v| reference[v as usize]));
+                for i in 0..4 {
+                    for j in 0..4 {
+                        local.matrix[i][j] = grads[i][0] * grads[j][0]
+                            + grads[i][1] * grads[j][1]
+                            + grads[i][2] * grads[j][2];
+                    }
+                }
+            };
+            // Rows of the unknowns only; the columns of prescribed surface vertices
+            // go to the coupling, which lifts their displacement to the right-hand side.
+            let sink = |_c: usize, local: &ElementBlock<4, 0>| {
+                let cell = local.dofs;
                 for i in 0..4 {
                     let ii = unknown_of_vertex[cell[i] as usize];
                     if ii == u32::MAX {
                         continue;
                     }
                     for j in 0..4 {
-                        let g = grads[i][0] * grads[j][0]
-                            + grads[i][1] * grads[j][1]
-                            + grads[i][2] * grads[j][2];
+                        let g = local.matrix[i][j];
                         let jj = unknown_of_vertex[cell[j] as usize];
                         if jj != u32::MAX {
-                            sink.add_matrix(ii as usize, jj, g);
+                            target.add_matrix(ii as usize, jj, g);
                         } else if on_surface[cell[j] as usize] {
-                            coupling_sink.add_matrix(ii as usize, cell[j], g);
+                            coupling_target.add_matrix(ii as usize, cell[j], g);
                         }
                     }
                 }
-            });
+            };
+            assemble(&colouring, Default::default, kernel, sink);
         }
         let mut solver = SymmetricDirectSolver::analyse(pattern, vec![1; n])?;
         solver.tolerance = 1e-12;

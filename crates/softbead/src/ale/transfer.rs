@@ -40,12 +40,13 @@
 //! periodically into it.
 
 use crate::fem::element::{
-    affine_jacobian, barycentric, invert3, map_point, p2_ref_gradients, p2_reference_nodes,
+    affine_jacobian, barycentric, map_point, p2_ref_gradients, p2_reference_nodes,
     p2_values, MapAtPoint, P2_NODES,
 };
 use crate::fem::subdomain::SubdomainSpace;
 use crate::mesh::bins::BinGrid;
 use crate::mesh::{sub, BoxDomain, Point, QuadraticMesh, Subdomain, TET_EDGES};
+use crate::tensor::invert3;
 use rayon::prelude::*;
 
 /// How a P1 field is evaluated inside an old cell.

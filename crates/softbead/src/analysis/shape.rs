@@ -19,7 +19,7 @@
 use crate::fem::element::{p2_triangle, p2_triangle_tangents};
 use crate::fem::quadrature::Quadrature;
 use crate::mesh::{cross, Point, QuadraticMesh};
-use crate::physics::tensor::symmetric_eigenvalues3;
+use crate::tensor::symmetric_eigenvalues3;
 
 /// Shape metrics of a closed surface.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

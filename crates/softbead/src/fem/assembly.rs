@@ -1,5 +1,13 @@
 //! Threaded, deterministic assembly of cell contributions into CSR matrices and vectors.
 //!
+//! Every assembler (Stokes, its preconditioner, the subdomain projection and
+//! transport, the mesh motion's extension) runs the one loop [`assemble`], in the
+//! manner of dolfinx: per cell, a *kernel* fills a local block (element matrices
+//! and vectors with the global indices of their dofs) in a buffer the loop owns,
+//! made once per parallel task and cleared per cell, so the loop does not
+//! allocate; a *sink* then lifts the block's prescribed dofs and scatters it
+//! through a [`SharedTarget`], without knowing what matrix lies behind it.
+//!
 //! The cells are cut into small *blocks* of neighbouring cells (grown breadth-first
 //! through shared nodes, [`BLOCK_CELLS`] cells each), and the blocks are greedily
 //! coloured so that no two blocks of one colour share a node. The blocks of one
@@ -79,15 +87,100 @@ impl Colouring {
             .collect()
     }
 
-    /// Runs `f(cell)` for every cell, colour by colour, the blocks of a colour in
-    /// parallel, the cells of a block in order.
-    pub fn for_each(&self, f: impl Fn(usize) + Sync) {
+    /// Runs `f(scratch, cell)` for every cell, colour by colour, the blocks of a
+    /// colour in parallel, the cells of a block in order; `scratch` is made by
+    /// `init` once per parallel task (not per cell).
+    pub fn for_each_with<T>(&self, init: impl Fn() -> T + Sync, f: impl Fn(&mut T, usize) + Sync) {
         for g in &self.groups {
-            g.par_iter().for_each(|&b| {
+            g.par_iter().for_each_init(&init, |scratch, &b| {
                 for &c in &self.blocks[b as usize] {
-                    f(c as usize);
+                    f(scratch, c as usize);
                 }
             });
+        }
+    }
+}
+
+/// A cell's local block: element tensors and the global indices of their dofs.
+pub trait LocalBlock: Send {
+    /// Sets the element tensors to zero (before a kernel adds into them).
+    fn clear(&mut self);
+}
+
+impl<A: LocalBlock, B: LocalBlock> LocalBlock for (A, B) {
+    fn clear(&mut self) {
+        self.0.clear();
+        self.1.clear();
+    }
+}
+
+/// The generic cell loop: for every cell of `colouring` (in its deterministic
+/// order, blocks of one colour in parallel), `kernel(cell, block)` fills the
+/// cleared local block, and `sink(cell, block)` lifts and scatters it. `new_block`
+/// makes one buffer per parallel task. Cells of one colour share no node, so a
+/// sink adding only into rows of its cell's nodes through a [`SharedTarget`] is
+/// race-free.
+pub fn assemble<L: LocalBlock>(
+    colouring: &Colouring,
+    new_block: impl Fn() -> L + Sync,
+    kernel: impl Fn(usize, &mut L) + Sync,
+    sink: impl Fn(usize, &L) + Sync,
+) {
+    colouring.for_each_with(new_block, |block, c| {
+        block.clear();
+        kernel(c, block);
+        sink(c, block);
+    });
+}
+
+/// The local block of a cell with `N` dofs: an `N × N` matrix and a load of `V`
+/// components per dof.
+#[derive(Clone, Copy, Debug)]
+pub struct ElementBlock<const N: usize, const V: usize> {
+    /// Global index of each local dof.
+    pub dofs: [u32; N],
+    /// `matrix[i][j]`: row of local dof `i`, column of local dof `j`.
+    pub matrix: [[f64; N]; N],
+    /// `vector[i][m]`: component `m` at local dof `i`.
+    pub vector: [[f64; V]; N],
+}
+
+impl<const N: usize, const V: usize> Default for ElementBlock<N, V> {
+    fn default() -> Self {
+        ElementBlock {
+            dofs: [0; N],
+            matrix: [[0.0; N]; N],
+            vector: [[0.0; V]; N],
+        }
+    }
+}
+
+impl<const N: usize, const V: usize> LocalBlock for ElementBlock<N, V> {
+    fn clear(&mut self) {
+        self.matrix = [[0.0; N]; N];
+        self.vector = [[0.0; V]; N];
+    }
+}
+
+impl<const N: usize, const V: usize> ElementBlock<N, V> {
+    /// Adds the whole matrix into `target` (every dof free).
+    #[inline]
+    pub fn scatter_matrix(&self, target: &SharedTarget<'_>) {
+        for i in 0..N {
+            for j in 0..N {
+                target.add_matrix(self.dofs[i] as usize, self.dofs[j], self.matrix[i][j]);
+            }
+        }
+    }
+
+    /// Adds the load into `target`'s vector, component-major: component `m` of dof
+    /// `d` at `m · stride + d`.
+    #[inline]
+    pub fn scatter_vector(&self, target: &SharedTarget<'_>, stride: usize) {
+        for i in 0..N {
+            for m in 0..V {
+                target.add_vector(m * stride + self.dofs[i] as usize, self.vector[i][m]);
+            }
         }
     }
 }
@@ -151,12 +244,13 @@ fn cell_blocks(
     blocks
 }
 
-/// A view through which cells of one colour add into a matrix and a vector concurrently.
+/// A view through which cells of one colour add into a matrix and a vector
+/// concurrently: what a sink of [`assemble`] writes through.
 ///
-/// Safety contract: while [`Colouring::for_each`] runs, each cell writes only rows
+/// Safety contract: while [`Colouring::for_each_with`] runs, each cell writes only rows
 /// that belong to its own nodes, and cells of one colour share no node, so no two
 /// threads write the same entry.
-pub struct SharedSink<'a> {
+pub struct SharedTarget<'a> {
     matrix: Option<(Arc<SparsityPattern>, *mut f64)>,
     /// Stored entries of the matrix (0 without one).
     matrix_len: usize,
@@ -165,16 +259,16 @@ pub struct SharedSink<'a> {
     _borrow: std::marker::PhantomData<&'a mut f64>,
 }
 
-unsafe impl Sync for SharedSink<'_> {}
+unsafe impl Sync for SharedTarget<'_> {}
 
-impl<'a> SharedSink<'a> {
+impl<'a> SharedTarget<'a> {
     /// A sink over an optional matrix and an optional vector.
     pub fn new(matrix: Option<&'a mut CsrMatrix>, vector: Option<&'a mut [f64]>) -> Self {
         let vector_len = vector.as_ref().map_or(0, |v| v.len());
         let vector = vector.map(|v| v.as_mut_ptr());
         let matrix_len = matrix.as_ref().map_or(0, |m| m.nnz());
         let matrix = matrix.map(|m| (m.pattern().clone(), m.values_mut().as_mut_ptr()));
-        SharedSink {
+        SharedTarget {
             matrix,
             matrix_len,
             vector,

@@ -10,6 +10,7 @@
 
 use super::quadrature::Quadrature;
 use crate::mesh::{Point, TET_EDGES};
+use crate::tensor::invert3;
 
 /// Number of P2 nodes of a tetrahedron.
 pub const P2_NODES: usize = 10;
@@ -141,34 +142,6 @@ impl MapAtPoint {
             k[0][2] * ref_grad[0] + k[1][2] * ref_grad[1] + k[2][2] * ref_grad[2],
         ]
     }
-}
-
-/// Determinant and inverse of a 3×3 matrix.
-#[inline]
-pub fn invert3(m: [[f64; 3]; 3]) -> (f64, [[f64; 3]; 3]) {
-    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
-    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
-    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
-    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
-    let r = 1.0 / det;
-    let inv = [
-        [
-            c00 * r,
-            (m[0][2] * m[2][1] - m[0][1] * m[2][2]) * r,
-            (m[0][1] * m[1][2] - m[0][2] * m[1][1]) * r,
-        ],
-        [
-            c01 * r,
-            (m[0][0] * m[2][2] - m[0][2] * m[2][0]) * r,
-            (m[0][2] * m[1][0] - m[0][0] * m[1][2]) * r,
-        ],
-        [
-            c02 * r,
-            (m[0][1] * m[2][0] - m[0][0] * m[2][1]) * r,
-            (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * r,
-        ],
-    ];
-    (det, inv)
 }
 
 /// Jacobian `J = [x1 − x0, x2 − x0, x3 − x0]` (columns) of the affine map of the
@@ -306,19 +279,6 @@ mod tests {
             let (vp, vm) = (p2_values(xp), p2_values(xm));
             for i in 0..P2_NODES {
                 assert!(((vp[i] - vm[i]) / (2.0 * h) - g[i][d]).abs() < 1e-8);
-            }
-        }
-    }
-
-    #[test]
-    fn inverse_is_inverse() {
-        let m = [[2.0, 0.3, -0.1], [0.4, 1.5, 0.2], [-0.3, 0.1, 1.1]];
-        let (det, inv) = invert3(m);
-        assert!(det > 0.0);
-        for a in 0..3 {
-            for b in 0..3 {
-                let s: f64 = (0..3).map(|k| m[a][k] * inv[k][b]).sum();
-                assert!((s - if a == b { 1.0 } else { 0.0 }).abs() < 1e-14);
             }
         }
     }

@@ -6,7 +6,7 @@
 //! subdomain, while `∇u` of a P2 velocity jumps across cell faces). The
 //! consistent mass matrix is factorised once per geometry.
 
-use super::assembly::SharedSink;
+use super::assembly::{assemble, ElementBlock, SharedTarget};
 use super::element::{map_point, MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use super::subdomain::SubdomainSpace;
@@ -55,31 +55,25 @@ impl Projector {
     ) -> Result<(), DirectError> {
         self.mass.fill_zero();
         {
-            let sink = SharedSink::new(Some(&mut self.mass), None);
-            space.colouring.for_each(|k| {
+            let target = SharedTarget::new(Some(&mut self.mass), None);
+            let (affine, curved) = (&self.affine, &self.curved);
+            let kernel = |k: usize, local: &mut ElementBlock<4, 0>| {
                 let c = space.cells[k] as usize;
                 let x = mesh.cell_geometry(c);
-                let tab = if mesh.is_affine(c) {
-                    &self.affine
-                } else {
-                    &self.curved
-                };
-                let d = space.dofmap.cell(k);
-                let mut local = [[0.0; 4]; 4];
+                let tab = if mesh.is_affine(c) { affine } else { curved };
+                local.dofs.copy_from_slice(space.dofmap.cell(k));
                 for q in 0..tab.len() {
                     let w = tab.rule.weights[q] * MapAtPoint::new(&x, &tab.p2_grad[q]).det_j;
                     let psi = &tab.p1[q];
                     for i in 0..4 {
                         for j in 0..4 {
-                            local[i][j] += w * psi[i] * psi[j];
+                            local.matrix[i][j] += w * psi[i] * psi[j];
                         }
                     }
                 }
-                for i in 0..4 {
-                    for j in 0..4 {
-                        sink.add_matrix(d[i] as usize, d[j], local[i][j]);
-                    }
-                }
+            };
+            assemble(&space.colouring, Default::default, kernel, |_, local| {
+                local.scatter_matrix(&target)
             });
         }
         self.solver.tolerance = 1e-13;
@@ -97,14 +91,13 @@ impl Projector {
         let n = space.num_dofs();
         let mut rhs = vec![0.0; N * n]; // component-major
         {
-            let sink = SharedSink::new(None, Some(&mut rhs));
-            space.colouring.for_each(|k| {
+            let target = SharedTarget::new(None, Some(&mut rhs));
+            let tab = &self.curved;
+            let kernel = |k: usize, local: &mut ElementBlock<4, N>| {
                 let c = space.cells[k] as usize;
                 let x = mesh.cell_geometry(c);
-                let tab = &self.curved;
-                let d = space.dofmap.cell(k);
+                local.dofs.copy_from_slice(space.dofmap.cell(k));
                 let mut grads = [[0.0; 3]; P2_NODES];
-                let mut local = [[0.0; N]; 4];
                 for q in 0..tab.len() {
                     let map = MapAtPoint::new(&x, &tab.p2_grad[q]);
                     for (g, rg) in grads.iter_mut().zip(&tab.p2_grad[q]) {
@@ -120,15 +113,13 @@ impl Projector {
                     let v = f(&data);
                     for i in 0..4 {
                         for m in 0..N {
-                            local[i][m] += w * tab.p1[q][i] * v[m];
+                            local.vector[i][m] += w * tab.p1[q][i] * v[m];
                         }
                     }
                 }
-                for i in 0..4 {
-                    for m in 0..N {
-                        sink.add_vector(m * n + d[i] as usize, local[i][m]);
-                    }
-                }
+            };
+            assemble(&space.colouring, Default::default, kernel, |_, local| {
+                local.scatter_vector(&target, n)
             });
         }
         let mut out = vec![[0.0; N]; n];

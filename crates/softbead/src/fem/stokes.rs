@@ -18,13 +18,13 @@
 //! when [`PressureLevel::Pin`] is requested; otherwise the system is singular
 //! (constants) and the caller removes that null space.
 
-use super::assembly::{Colouring, SharedSink};
+use super::assembly::{assemble, Colouring, LocalBlock, SharedTarget};
 use super::dofmap::{p1_dofmap, p2_dofmap, DofMap};
 use super::element::{MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use crate::la::{CsrMatrix, SparsityPattern};
 use crate::mesh::{periodic::PeriodicMap, Point, QuadraticMesh, Subdomain};
-use crate::physics::tensor::Sym3;
+use crate::tensor::Sym3;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -369,7 +369,7 @@ impl Default for StokesQuadrature {
     }
 }
 
-/// The local Stokes matrices of one cell.
+/// The local Stokes matrices of one cell, with its dofs.
 pub struct LocalStokes {
     /// Viscous block, rows/columns `3·node + component`.
     pub a: [[f64; 3 * P2_NODES]; 3 * P2_NODES],
@@ -377,15 +377,29 @@ pub struct LocalStokes {
     pub b: [[f64; 3 * P2_NODES]; 4],
     /// Body-force load.
     pub f: [f64; 3 * P2_NODES],
+    /// The velocity node dof of each local node.
+    pub velocity_dofs: [u32; P2_NODES],
+    /// The pressure dof of each vertex.
+    pub pressure_dofs: [u32; 4],
 }
 
-impl LocalStokes {
-    fn zero() -> Self {
+impl Default for LocalStokes {
+    fn default() -> Self {
         LocalStokes {
             a: [[0.0; 30]; 30],
             b: [[0.0; 30]; 4],
             f: [0.0; 30],
+            velocity_dofs: [0; P2_NODES],
+            pressure_dofs: [0; 4],
         }
+    }
+}
+
+impl LocalBlock for LocalStokes {
+    fn clear(&mut self) {
+        self.a = [[0.0; 30]; 30];
+        self.b = [[0.0; 30]; 4];
+        self.f = [0.0; 30];
     }
 }
 
@@ -440,7 +454,7 @@ pub fn stokes_cell_into(
                     sq[m] += psi[k] * nodal[k][m];
                 }
             }
-            let sm = crate::physics::tensor::sym_to_mat(&sq);
+            let sm = crate::tensor::sym_to_mat(&sq);
             for i in 0..P2_NODES {
                 for a in 0..3 {
                     out.f[3 * i + a] -= w
@@ -488,10 +502,9 @@ pub fn assemble_stokes(
         assert!(Arc::ptr_eq(m.pattern(), &space.pattern));
         m.fill_zero();
     }
-    let nu = space.num_velocity_unknowns();
     let pinned = space.pinned_unknown();
-    let sink = SharedSink::new(matrix, Some(rhs));
-    space.colouring.for_each(|c| {
+    let target = SharedTarget::new(matrix, Some(rhs));
+    let kernel = |c: usize, local: &mut LocalStokes| {
         let x = mesh.cell_geometry(c);
         let stress = problem.stress.and_then(|s| s(c));
         let tab = if problem.body_force.is_none() && mesh.is_affine(c) {
@@ -499,104 +512,122 @@ pub fn assemble_stokes(
         } else {
             &quadrature.curved
         };
-        let mut local = LocalStokes::zero();
+        local.velocity_dofs.copy_from_slice(space.velocity.cell(c));
+        local.pressure_dofs.copy_from_slice(space.pressure.cell(c));
         stokes_cell_into(
             &x,
             problem.viscosity[c],
             tab,
             problem.body_force,
             stress.as_ref(),
-            &mut local,
+            local,
         );
-        let vd = space.velocity.cell(c);
-        let pd = space.pressure.cell(c);
-        // System row of each local velocity unknown, or the prescribed value.
-        let mut rows = [usize::MAX; 30];
-        let mut fixed = [0.0; 30];
-        for (i, &d) in vd.iter().enumerate() {
-            let blk = space.velocity_block[d as usize];
-            if blk == FIXED {
-                let g = (problem.boundary)(space.velocity_position[d as usize]);
-                fixed[3 * i..3 * i + 3].copy_from_slice(&g);
-            } else {
-                for a in 0..3 {
-                    rows[3 * i + a] = 3 * blk as usize + a;
-                }
-            }
-        }
-        let prow: [usize; 4] = std::array::from_fn(|k| nu + pd[k] as usize);
-        // Right-hand side, with the prescribed velocities (of cells at a wall)
-        // lifted.
-        let at_wall = rows.contains(&usize::MAX);
-        for i in 0..30 {
-            if rows[i] == usize::MAX {
-                continue;
-            }
-            let mut lifted = local.f[i];
-            if at_wall {
-                for j in 0..30 {
-                    if rows[j] == usize::MAX {
-                        lifted -= local.a[i][j] * fixed[j];
-                    }
-                }
-            }
-            sink.add_vector(rows[i], lifted);
-        }
-        if at_wall {
-            for k in 0..4 {
-                if Some(prow[k]) == pinned {
-                    continue;
-                }
-                let mut lifted = 0.0;
-                for j in 0..30 {
-                    if rows[j] == usize::MAX {
-                        lifted -= local.b[k][j] * fixed[j];
-                    }
-                }
-                sink.add_vector(prow[k], lifted);
-            }
-        }
-        if !sink.has_matrix() {
-            return;
-        }
-        let scatter = &space.scatter[c];
-        let row_ptr = space.pattern.row_ptr();
-        for i in 0..P2_NODES {
-            let ri = rows[3 * i];
-            if ri == usize::MAX {
-                continue;
-            }
-            for j in 0..P2_NODES {
-                let offset = scatter.velocity[i][j];
-                if offset == NOT_ASSEMBLED {
-                    continue;
-                }
-                for a in 0..3 {
-                    let row = &local.a[3 * i + a];
-                    sink.add_at(
-                        row_ptr[ri + a] + offset as usize,
-                        [row[3 * j], row[3 * j + 1], row[3 * j + 2]],
-                    );
-                }
-            }
-            for k in 0..4 {
-                let offset = scatter.gradient[i][k];
-                if offset == NOT_ASSEMBLED {
-                    continue;
-                }
-                let column = [
-                    local.b[k][3 * i],
-                    local.b[k][3 * i + 1],
-                    local.b[k][3 * i + 2],
-                ];
-                for (a, v) in column.into_iter().enumerate() {
-                    sink.add_at(row_ptr[ri + a] + offset as usize, [v]);
-                }
-                sink.add_at(scatter.divergence[i][k] as usize, column);
-            }
-        }
+    };
+    assemble(&space.colouring, LocalStokes::default, kernel, |c, local| {
+        lift_and_scatter(space, problem.boundary, &target, c, local);
     });
     if let Some(p) = pinned {
-        sink.add_matrix(p, p as u32, 1.0);
+        target.add_matrix(p, p as u32, 1.0);
+    }
+}
+
+/// The sink of [`assemble_stokes`]: lifts the prescribed velocities of cell `c`'s
+/// block `local` (their columns times `boundary` move to the right-hand side) and
+/// adds the rest at the positions of the cell's [`CellScatter`].
+fn lift_and_scatter(
+    space: &StokesSpace,
+    boundary: &(dyn Fn(Point) -> [f64; 3] + Sync),
+    target: &SharedTarget<'_>,
+    c: usize,
+    local: &LocalStokes,
+) {
+    let nu = space.num_velocity_unknowns();
+    let pinned = space.pinned_unknown();
+    let vd = &local.velocity_dofs;
+    let pd = &local.pressure_dofs;
+    // System row of each local velocity unknown, or the prescribed value.
+    let mut rows = [usize::MAX; 30];
+    let mut fixed = [0.0; 30];
+    for (i, &d) in vd.iter().enumerate() {
+        let blk = space.velocity_block[d as usize];
+        if blk == FIXED {
+            let g = boundary(space.velocity_position[d as usize]);
+            fixed[3 * i..3 * i + 3].copy_from_slice(&g);
+        } else {
+            for a in 0..3 {
+                rows[3 * i + a] = 3 * blk as usize + a;
+            }
+        }
+    }
+    let prow: [usize; 4] = std::array::from_fn(|k| nu + pd[k] as usize);
+    // Right-hand side, with the prescribed velocities (of cells at a wall)
+    // lifted.
+    let at_wall = rows.contains(&usize::MAX);
+    for i in 0..30 {
+        if rows[i] == usize::MAX {
+            continue;
+        }
+        let mut lifted = local.f[i];
+        if at_wall {
+            for j in 0..30 {
+                if rows[j] == usize::MAX {
+                    lifted -= local.a[i][j] * fixed[j];
+                }
+            }
+        }
+        target.add_vector(rows[i], lifted);
+    }
+    if at_wall {
+        for k in 0..4 {
+            if Some(prow[k]) == pinned {
+                continue;
+            }
+            let mut lifted = 0.0;
+            for j in 0..30 {
+                if rows[j] == usize::MAX {
+                    lifted -= local.b[k][j] * fixed[j];
+                }
+            }
+            target.add_vector(prow[k], lifted);
+        }
+    }
+    if !target.has_matrix() {
+        return;
+    }
+    let scatter = &space.scatter[c];
+    let row_ptr = space.pattern.row_ptr();
+    for i in 0..P2_NODES {
+        let ri = rows[3 * i];
+        if ri == usize::MAX {
+            continue;
+        }
+        for j in 0..P2_NODES {
+            let offset = scatter.velocity[i][j];
+            if offset == NOT_ASSEMBLED {
+                continue;
+            }
+            for a in 0..3 {
+                let row = &local.a[3 * i + a];
+                target.add_at(
+                    row_ptr[ri + a] + offset as usize,
+                    [row[3 * j], row[3 * j + 1], row[3 * j + 2]],
+                );
+            }
+        }
+        for k in 0..4 {
+            let offset = scatter.gradient[i][k];
+            if offset == NOT_ASSEMBLED {
+                continue;
+            }
+            let column = [
+                local.b[k][3 * i],
+                local.b[k][3 * i + 1],
+                local.b[k][3 * i + 2],
+            ];
+            for (a, v) in column.into_iter().enumerate() {
+                target.add_at(row_ptr[ri + a] + offset as usize, [v]);
+            }
+            target.add_at(scatter.divergence[i][k] as usize, column);
+        }
     }
 }

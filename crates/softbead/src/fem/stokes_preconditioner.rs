@@ -13,7 +13,7 @@
 //! its spectrum in `[1/2, 5/2]` on tetrahedra, Wathen 1987). MINRES needs the
 //! preconditioner symmetric positive definite, which both pieces are.
 
-use super::assembly::SharedSink;
+use super::assembly::{assemble, ElementBlock, SharedTarget};
 use super::element::{MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use super::stokes::{StokesSpace, FIXED};
@@ -67,16 +67,14 @@ pub fn assemble_preconditioner_matrices(
         .pinned_unknown()
         .map(|u| u - space.num_velocity_unknowns());
     {
-        let lap = SharedSink::new(Some(&mut laplacian), None);
-        let mass = SharedSink::new(Some(&mut pressure_mass), None);
-        space.colouring.for_each(|c| {
+        let lap = SharedTarget::new(Some(&mut laplacian), None);
+        let mass = SharedTarget::new(Some(&mut pressure_mass), None);
+        let kernel = |c: usize, (k, m): &mut (ElementBlock<P2_NODES, 0>, ElementBlock<4, 0>)| {
             let x = mesh.cell_geometry(c);
             let tab = if mesh.is_affine(c) { &affine } else { &curved };
             let mu = viscosity[c];
-            let vd = space.velocity.cell(c);
-            let pd = space.pressure.cell(c);
-            let mut k = [[0.0; P2_NODES]; P2_NODES];
-            let mut m = [[0.0; 4]; 4];
+            k.dofs.copy_from_slice(space.velocity.cell(c));
+            m.dofs.copy_from_slice(space.pressure.cell(c));
             let mut grads = [[0.0; 3]; P2_NODES];
             for q in 0..tab.len() {
                 let map = MapAtPoint::new(&x, &tab.p2_grad[q]);
@@ -86,7 +84,7 @@ pub fn assemble_preconditioner_matrices(
                 }
                 for i in 0..P2_NODES {
                     for j in 0..P2_NODES {
-                        k[i][j] += w
+                        k.matrix[i][j] += w
                             * mu
                             * (grads[i][0] * grads[j][0]
                                 + grads[i][1] * grads[j][1]
@@ -96,33 +94,38 @@ pub fn assemble_preconditioner_matrices(
                 let psi = &tab.p1[q];
                 for i in 0..4 {
                     for j in 0..4 {
-                        m[i][j] += w * psi[i] * psi[j] / mu;
+                        m.matrix[i][j] += w * psi[i] * psi[j] / mu;
                     }
                 }
             }
+        };
+        // The sink leaves out the prescribed velocity nodes and the pinned pressure.
+        let sink = |_c: usize, (k, m): &(ElementBlock<P2_NODES, 0>, ElementBlock<4, 0>)| {
             for i in 0..P2_NODES {
-                let bi = space.velocity_block[vd[i] as usize];
+                let bi = space.velocity_block[k.dofs[i] as usize];
                 if bi == FIXED {
                     continue;
                 }
                 for j in 0..P2_NODES {
-                    let bj = space.velocity_block[vd[j] as usize];
+                    let bj = space.velocity_block[k.dofs[j] as usize];
                     if bj != FIXED {
-                        lap.add_matrix(bi as usize, bj, k[i][j]);
+                        lap.add_matrix(bi as usize, bj, k.matrix[i][j]);
                     }
                 }
             }
+            let pd = &m.dofs;
             for i in 0..4 {
                 if Some(pd[i] as usize) == pinned {
                     continue;
                 }
                 for j in 0..4 {
                     if Some(pd[j] as usize) != pinned {
-                        mass.add_matrix(pd[i] as usize, pd[j], m[i][j]);
+                        mass.add_matrix(pd[i] as usize, pd[j], m.matrix[i][j]);
                     }
                 }
             }
-        });
+        };
+        assemble(&space.colouring, Default::default, kernel, sink);
         if let Some(p) = pinned {
             mass.add_matrix(p, p as u32, 1.0);
         }

@@ -24,7 +24,7 @@
 //! material's normal velocity) and on the walls. All components share one matrix,
 //! factorised once per step.
 
-use super::assembly::SharedSink;
+use super::assembly::{assemble, ElementBlock, SharedTarget};
 use super::element::{MapAtPoint, Tabulation, BARYCENTRIC_GRAD, P2_NODES};
 use super::quadrature::Quadrature;
 use super::subdomain::SubdomainSpace;
@@ -65,6 +65,9 @@ impl SupgParameter {
     }
 }
 
+/// Most quadrature points of the transport's rule (its maps are kept on the stack).
+const MAX_POINTS: usize = 16;
+
 /// A reusable SUPG transport solver on one subdomain.
 pub struct Transport {
     matrix: CsrMatrix,
@@ -75,10 +78,12 @@ pub struct Transport {
 impl Transport {
     /// Analyses the pattern of `space` (once per mesh).
     pub fn new(space: &SubdomainSpace) -> Result<Self, DirectError> {
+        let tab = Tabulation::new(Quadrature::tetrahedron(3));
+        assert!(tab.len() <= MAX_POINTS);
         Ok(Transport {
             matrix: CsrMatrix::zeros(space.pattern.clone()),
             lu: SparseLu::analyse(space.pattern.clone())?,
-            tab: Tabulation::new(Quadrature::tetrahedron(3)),
+            tab,
         })
     }
 
@@ -100,22 +105,27 @@ impl Transport {
         self.matrix.fill_zero();
         {
             let tab = &self.tab;
-            let sink = SharedSink::new(Some(&mut self.matrix), Some(&mut rhs));
-            space.colouring.for_each(|k| {
+            let target = SharedTarget::new(Some(&mut self.matrix), Some(&mut rhs));
+            let kernel = |k: usize, local: &mut ElementBlock<4, N>| {
                 let c = space.cells[k] as usize;
                 let x = mesh.cell_geometry(c);
                 let d = space.dofmap.cell(k);
+                local.dofs.copy_from_slice(d);
                 // Cell size from its volume.
                 let mut volume = 0.0;
-                let maps: Vec<MapAtPoint> = (0..tab.len())
-                    .map(|q| MapAtPoint::new(&x, &tab.p2_grad[q]))
-                    .collect();
+                let mut maps = [MapAtPoint {
+                    det_j: 0.0,
+                    inv_j: [[0.0; 3]; 3],
+                }; MAX_POINTS];
+                let maps = &mut maps[..tab.len()];
+                for (q, map) in maps.iter_mut().enumerate() {
+                    *map = MapAtPoint::new(&x, &tab.p2_grad[q]);
+                }
                 for (q, map) in maps.iter().enumerate() {
                     volume += tab.rule.weights[q] * map.det_j;
                 }
                 let h = (6.0 * std::f64::consts::SQRT_2 * volume).cbrt();
-                let mut a = [[0.0; 4]; 4];
-                let mut b = [[0.0; N]; 4];
+                let (a, b) = (&mut local.matrix, &mut local.vector);
                 for (q, map) in maps.iter().enumerate() {
                     let w_q = tab.rule.weights[q] * map.det_j;
                     let psi = &tab.p1[q];
@@ -143,14 +153,10 @@ impl Transport {
                         }
                     }
                 }
-                for i in 0..4 {
-                    for j in 0..4 {
-                        sink.add_matrix(d[i] as usize, d[j], a[i][j]);
-                    }
-                    for m in 0..N {
-                        sink.add_vector(m * n + d[i] as usize, b[i][m]);
-                    }
-                }
+            };
+            assemble(&space.colouring, Default::default, kernel, |_, local| {
+                local.scatter_matrix(&target);
+                local.scatter_vector(&target, n);
             });
         }
         self.lu.factorize(&self.matrix)?;

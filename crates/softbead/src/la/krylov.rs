@@ -24,8 +24,9 @@
 //! and keeps the iterates from drifting along the null space. The right-hand side
 //! must be consistent (orthogonal to the null space of `Aᵀ`); project it beforehand.
 //!
-//! Work vectors are allocated once per solve, never per iteration. Vector kernels
-//! are threaded and bitwise reproducible (see `vec_ops`).
+//! Work vectors live in a [`KrylovWorkspace`] that the caller owns and lends to
+//! every solve (faer's way with scratch memory), so a solve allocates nothing.
+//! Vector kernels are threaded and bitwise reproducible (see `vec_ops`).
 
 use super::vec_ops as vo;
 use super::LinearOperator;
@@ -205,11 +206,465 @@ fn initial_stats(method: KrylovMethod, r0: f64, target: f64) -> Result<SolveStat
     Ok(stats)
 }
 
-/// Preconditioned conjugate gradients for SPD `a` and SPD `precond`.
-///
-/// Solves `a x = b` starting from the contents of `x`. Returns the statistics on
-/// success; on failure `x` holds the last iterate and the error carries the
-/// iteration count and the true residual.
+/// The work vectors of [`KrylovWorkspace::cg`], [`KrylovWorkspace::minres`] and
+/// [`KrylovWorkspace::fgmres`], made once (by the owner of a solver, per mesh) and
+/// lent to every solve, so that a solve allocates nothing. It grows to what the
+/// largest solve so far needed and keeps that; the contents between solves are
+/// of no meaning. The free functions [`cg`], [`minres`] and [`fgmres`] make a
+/// fresh one per call, for one-off solves.
+#[derive(Debug, Default)]
+pub struct KrylovWorkspace {
+    vectors: Vec<Vec<f64>>,
+    scalars: Vec<f64>,
+}
+
+impl KrylovWorkspace {
+    /// An empty workspace (it grows on first use).
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        8 * (self.vectors.iter().map(Vec::capacity).sum::<usize>() + self.scalars.capacity())
+    }
+
+    /// `count` vectors of length `n` and `scalars` numbers, contents unspecified.
+    fn parts(&mut self, count: usize, n: usize, scalars: usize) -> (&mut [Vec<f64>], &mut [f64]) {
+        if self.vectors.len() < count {
+            self.vectors.resize_with(count, Vec::new);
+        }
+        for v in &mut self.vectors[..count] {
+            v.resize(n, 0.0);
+        }
+        if self.scalars.len() < scalars {
+            self.scalars.resize(scalars, 0.0);
+        }
+        (&mut self.vectors[..count], &mut self.scalars[..scalars])
+    }
+
+    /// `K` vectors of length `n`, contents unspecified.
+    fn vectors<const K: usize>(&mut self, n: usize) -> [&mut Vec<f64>; K] {
+        let mut vectors = self.parts(K, n, 0).0.iter_mut();
+        std::array::from_fn(|_| vectors.next().expect("K vectors"))
+    }
+
+    /// Preconditioned conjugate gradients for SPD `a` and SPD `precond`.
+    ///
+    /// Solves `a x = b` starting from the contents of `x`. Returns the statistics on
+    /// success; on failure `x` holds the last iterate and the error carries the
+    /// iteration count and the true residual.
+    pub fn cg<A, M>(
+        &mut self,
+        a: &A,
+        precond: &M,
+        b: &[f64],
+        x: &mut [f64],
+        control: &SolverControl,
+        nullspace: Option<NullSpace>,
+    ) -> Result<SolveStats, SolveError>
+    where
+        A: LinearOperator + ?Sized,
+        M: LinearOperator + ?Sized,
+    {
+        check_dims(a, precond, b, x);
+        let n = b.len();
+        let method = KrylovMethod::Cg;
+        let target = control.target(vo::norm(b));
+        let [mut r, mut z, mut p, mut q] = self.vectors(n);
+        let r0 = residual_into(a, b, x, &mut r);
+        let mut stats = initial_stats(method, r0, target)?;
+        if stats.converged {
+            return Ok(stats);
+        }
+        let cl = vo::chunk_len(n);
+        // (Re)start: p = z = M r.
+        'restart: loop {
+            precondition(precond, &r, &mut z, nullspace);
+            vo::copy(&z, &mut p);
+            let mut rz = vo::dot(&r, &z);
+            loop {
+                if stats.iterations >= control.max_iter {
+                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    stats.converged = stats.final_residual <= target;
+                    return if stats.converged {
+                        Ok(stats)
+                    } else {
+                        Err(SolveError::NotConverged {
+                            method,
+                            stats,
+                            target,
+                        })
+                    };
+                }
+                if rz.is_nan() || rz <= 0.0 {
+                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    if stats.final_residual <= target {
+                        stats.converged = true;
+                        return Ok(stats);
+                    }
+                    let reason = if rz.is_finite() {
+                        "preconditioner not positive definite"
+                    } else {
+                        "non-finite value"
+                    };
+                    return Err(SolveError::Breakdown {
+                        method,
+                        reason,
+                        stats,
+                    });
+                }
+                a.apply_into(&p, &mut q);
+                let pq = vo::dot(&p, &q);
+                stats.iterations += 1;
+                if pq.is_nan() || pq <= 0.0 {
+                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    let reason = if pq.is_finite() {
+                        "operator not positive definite"
+                    } else {
+                        "non-finite value"
+                    };
+                    return Err(SolveError::Breakdown {
+                        method,
+                        reason,
+                        stats,
+                    });
+                }
+                let alpha = rz / pq;
+                // x += α p, r −= α q, and ‖r‖² in one pass.
+                let mut parts = [0.0f64; 256];
+                let nparts = n.div_ceil(cl);
+                parts[..nparts]
+                    .par_iter_mut()
+                    .zip(x.par_chunks_mut(cl).zip(p.par_chunks(cl)))
+                    .zip(r.par_chunks_mut(cl).zip(q.par_chunks(cl)))
+                    .for_each(|((s, (x, p)), (r, q))| {
+                        for (xi, pi) in x.iter_mut().zip(p) {
+                            *xi += alpha * pi;
+                        }
+                        for (ri, qi) in r.iter_mut().zip(q) {
+                            *ri -= alpha * qi;
+                        }
+                        *s = vo::dot_serial(r, r);
+                    });
+                let rnorm = parts[..nparts].iter().sum::<f64>().sqrt();
+                if rnorm <= target {
+                    // Confirm on the true residual; on drift, restart from it.
+                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    if stats.final_residual <= target {
+                        stats.converged = true;
+                        return Ok(stats);
+                    }
+                    continue 'restart;
+                }
+                precondition(precond, &r, &mut z, nullspace);
+                let rz_new = vo::dot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                vo::axpby(1.0, &z, beta, &mut p);
+            }
+        }
+    }
+
+    /// Preconditioned MINRES for symmetric (possibly indefinite) `a` and SPD `precond`.
+    ///
+    /// Solves `a x = b` starting from the contents of `x`. The recurrence tracks the
+    /// preconditioned residual norm `‖r‖_M`; when it has dropped by the factor the
+    /// Euclidean target asks for, the true residual is computed, and the iteration
+    /// continues with a tightened estimate target if that is not yet enough.
+    pub fn minres<A, M>(
+        &mut self,
+        a: &A,
+        precond: &M,
+        b: &[f64],
+        x: &mut [f64],
+        control: &SolverControl,
+        nullspace: Option<NullSpace>,
+    ) -> Result<SolveStats, SolveError>
+    where
+        A: LinearOperator + ?Sized,
+        M: LinearOperator + ?Sized,
+    {
+        check_dims(a, precond, b, x);
+        let n = b.len();
+        let method = KrylovMethod::Minres;
+        let target = control.target(vo::norm(b));
+        // Lanczos vectors are stored unnormalised: v' = γ v with z' = M v' = γ z.
+        let [mut v_prev, mut v, mut q, mut z, mut z_next, mut w_prev, mut w] = self.vectors(n);
+        for start_at_zero in [&mut *v_prev, &mut *w_prev, &mut *w] {
+            start_at_zero.fill(0.0);
+        }
+
+        let r0 = residual_into(a, b, x, &mut v);
+        let mut stats = initial_stats(method, r0, target)?;
+        if stats.converged {
+            return Ok(stats);
+        }
+        precondition(precond, &v, &mut z, nullspace);
+        let vz = vo::dot(&v, &z);
+        if vz.is_nan() || vz <= 0.0 {
+            let reason = if vz.is_finite() {
+                "preconditioner not positive definite"
+            } else {
+                "non-finite value"
+            };
+            return Err(SolveError::Breakdown {
+                method,
+                reason,
+                stats,
+            });
+        }
+        let mut gamma = vz.sqrt(); // γ_k, norm of the current Lanczos vector
+        let mut gamma_prev = 1.0; // γ_{k−1} (v_prev is zero initially)
+                                  // Givens rotations k−1 and k−2, and the rotated right-hand side η.
+        let (mut c, mut s) = (1.0f64, 0.0f64);
+        let (mut c_prev, mut s_prev) = (1.0f64, 0.0f64);
+        let mut eta = gamma;
+        // Relative reduction of ‖r‖_M that the Euclidean target suggests.
+        let mut estimate_target = gamma * target / r0;
+        let cl = vo::chunk_len(n);
+
+        while stats.iterations < control.max_iter {
+            // q = A z_k, z_k = z'/γ.
+            a.apply_into(&z, &mut q);
+            stats.iterations += 1;
+            let inv_g = 1.0 / gamma;
+            let delta = vo::dot(&z, &q) * inv_g * inv_g;
+            // v'_{k+1} = A z_k − δ v_k − γ_k v_{k−1}, written over q.
+            let (cq, cv, cvp) = (inv_g, delta * inv_g, gamma / gamma_prev);
+            q.par_chunks_mut(cl)
+                .zip(v.par_chunks(cl).zip(v_prev.par_chunks(cl)))
+                .for_each(|(q, (v, vp))| {
+                    for ((qi, vi), vpi) in q.iter_mut().zip(v).zip(vp) {
+                        *qi = cq * *qi - cv * vi - cvp * vpi;
+                    }
+                });
+            // Rotate: v_prev ← v, v ← v'_{k+1}, q ← (free).
+            std::mem::swap(&mut v_prev, &mut v);
+            std::mem::swap(&mut v, &mut q);
+            precondition(precond, &v, &mut z_next, nullspace);
+            let vz = vo::dot(&v, &z_next);
+            if vz.is_nan() || vz < 0.0 {
+                stats.final_residual = residual_into(a, b, x, &mut q);
+                let reason = if vz.is_finite() {
+                    "preconditioner not positive definite"
+                } else {
+                    "non-finite value"
+                };
+                return Err(SolveError::Breakdown {
+                    method,
+                    reason,
+                    stats,
+                });
+            }
+            let gamma_next = vz.sqrt();
+            // Apply the two previous rotations to column k of the tridiagonal matrix,
+            // then a new one that annihilates γ_{k+1}.
+            let eps = s_prev * gamma;
+            let gamma_rot = c_prev * gamma;
+            let beta = c * gamma_rot + s * delta;
+            let alpha = -s * gamma_rot + c * delta;
+            let rho = alpha.hypot(gamma_next);
+            if rho.is_nan() || rho <= 0.0 {
+                stats.final_residual = residual_into(a, b, x, &mut q);
+                stats.converged = stats.final_residual <= target;
+                return if stats.converged {
+                    Ok(stats)
+                } else {
+                    Err(SolveError::Breakdown {
+                        method,
+                        reason: "singular Lanczos matrix",
+                        stats,
+                    })
+                };
+            }
+            c_prev = c;
+            s_prev = s;
+            c = alpha / rho;
+            s = gamma_next / rho;
+            // w_k = (z_k − β w_{k−1} − ε w_{k−2}) / ρ, written over w_{k−2}; x += c η w_k.
+            let (cz, cw, cwp, cx) = (inv_g / rho, beta / rho, eps / rho, c * eta);
+            w_prev
+                .par_chunks_mut(cl)
+                .zip(w.par_chunks(cl).zip(z.par_chunks(cl)))
+                .zip(x.par_chunks_mut(cl))
+                .for_each(|((wp, (w, z)), x)| {
+                    for (((wpi, wi), zi), xi) in wp.iter_mut().zip(w).zip(z).zip(x.iter_mut()) {
+                        *wpi = cz * zi - cw * wi - cwp * *wpi;
+                        *xi += cx * *wpi;
+                    }
+                });
+            std::mem::swap(&mut w_prev, &mut w);
+            std::mem::swap(&mut z, &mut z_next);
+            eta *= -s;
+            gamma_prev = gamma;
+            gamma = gamma_next;
+
+            if eta.abs() <= estimate_target || gamma_next == 0.0 {
+                stats.final_residual = residual_into(a, b, x, &mut q);
+                if stats.final_residual <= target {
+                    stats.converged = true;
+                    return Ok(stats);
+                }
+                if gamma_next == 0.0 {
+                    return Err(SolveError::Breakdown {
+                        method,
+                        reason: "Krylov space exhausted",
+                        stats,
+                    });
+                }
+                // The M-norm and the Euclidean norm disagree: ask the estimate for the
+                // missing factor (and a margin), and carry on with the same recurrence.
+                estimate_target = eta.abs() * 0.5 * target / stats.final_residual;
+            }
+        }
+        stats.final_residual = residual_into(a, b, x, &mut q);
+        stats.converged = stats.final_residual <= target;
+        if stats.converged {
+            Ok(stats)
+        } else {
+            Err(SolveError::NotConverged {
+                method,
+                stats,
+                target,
+            })
+        }
+    }
+
+    /// Right-preconditioned flexible GMRES with restart length `restart`.
+    ///
+    /// The residual estimate of right-preconditioned GMRES is the Euclidean residual
+    /// norm itself; the true residual is recomputed at every restart and at the end.
+    /// `precond` may vary between applications (e.g. an inner iterative solve).
+    pub fn fgmres<A, M>(
+        &mut self,
+        a: &A,
+        precond: &M,
+        b: &[f64],
+        x: &mut [f64],
+        control: &SolverControl,
+        restart: usize,
+        nullspace: Option<NullSpace>,
+    ) -> Result<SolveStats, SolveError>
+    where
+        A: LinearOperator + ?Sized,
+        M: LinearOperator + ?Sized,
+    {
+        check_dims(a, precond, b, x);
+        assert!(restart >= 1, "restart length must be at least 1");
+        let n = b.len();
+        let m = restart;
+        let method = KrylovMethod::Fgmres;
+        let target = control.target(vo::norm(b));
+        let (vectors, scalars) = self.parts(2 * m + 1, n, (m + 1) * m + 4 * m + 1);
+        let (basis, zs) = vectors.split_at_mut(m + 1);
+        // Hessenberg matrix, column-major (m+1) × m, Givens rotations, rotated rhs.
+        let (h, scalars) = scalars.split_at_mut((m + 1) * m);
+        let (cs, scalars) = scalars.split_at_mut(m);
+        let (sn, scalars) = scalars.split_at_mut(m);
+        let (g, y) = scalars.split_at_mut(m + 1);
+
+        let r0 = residual_into(a, b, x, &mut basis[0]);
+        let mut stats = initial_stats(method, r0, target)?;
+        let mut beta = r0;
+        loop {
+            if beta <= target {
+                stats.final_residual = beta;
+                stats.converged = true;
+                return Ok(stats);
+            }
+            if stats.iterations >= control.max_iter {
+                stats.final_residual = beta;
+                return Err(SolveError::NotConverged {
+                    method,
+                    stats,
+                    target,
+                });
+            }
+            vo::scale(1.0 / beta, &mut basis[0]);
+            g.iter_mut().for_each(|v| *v = 0.0);
+            g[0] = beta;
+            let mut k = 0; // columns built in this cycle
+            while k < m && stats.iterations < control.max_iter {
+                precondition(precond, &basis[k], &mut zs[k], nullspace);
+                let (head, tail) = basis.split_at_mut(k + 1);
+                let wv = &mut tail[0];
+                a.apply_into(&zs[k], wv);
+                stats.iterations += 1;
+                // Modified Gram–Schmidt.
+                let col = &mut h[k * (m + 1)..(k + 1) * (m + 1)];
+                for (i, vi) in head.iter().enumerate() {
+                    let hik = vo::dot(wv, vi);
+                    col[i] = hik;
+                    vo::axpby(-hik, vi, 1.0, wv);
+                }
+                let hn = vo::norm(wv);
+                col[k + 1] = hn;
+                if !hn.is_finite() {
+                    stats.final_residual = residual_into(a, b, x, &mut basis[0]);
+                    return Err(SolveError::Breakdown {
+                        method,
+                        reason: "non-finite value",
+                        stats,
+                    });
+                }
+                if hn > 0.0 {
+                    vo::scale(1.0 / hn, wv);
+                }
+                for i in 0..k {
+                    let (hi, hi1) = (col[i], col[i + 1]);
+                    col[i] = cs[i] * hi + sn[i] * hi1;
+                    col[i + 1] = -sn[i] * hi + cs[i] * hi1;
+                }
+                let d = col[k].hypot(col[k + 1]);
+                if d == 0.0 {
+                    // A z_k = 0: the preconditioned operator is singular.
+                    break;
+                }
+                cs[k] = col[k] / d;
+                sn[k] = col[k + 1] / d;
+                col[k] = d;
+                col[k + 1] = 0.0;
+                g[k + 1] = -sn[k] * g[k];
+                g[k] *= cs[k];
+                k += 1;
+                if g[k].abs() <= target || hn == 0.0 {
+                    break;
+                }
+            }
+            if k == 0 {
+                stats.final_residual = beta;
+                return Err(SolveError::Breakdown {
+                    method,
+                    reason: "singular preconditioned operator",
+                    stats,
+                });
+            }
+            // Back substitution R y = g and x += Z y.
+            for i in (0..k).rev() {
+                let mut s = g[i];
+                for j in i + 1..k {
+                    s -= h[j * (m + 1) + i] * y[j];
+                }
+                y[i] = s / h[i * (m + 1) + i];
+            }
+            for (zj, &yj) in zs.iter().zip(&y[..k]) {
+                vo::axpby(yj, zj, 1.0, x);
+            }
+            beta = residual_into(a, b, x, &mut basis[0]);
+            stats.final_residual = beta;
+            if !beta.is_finite() {
+                return Err(SolveError::Breakdown {
+                    method,
+                    reason: "non-finite value",
+                    stats,
+                });
+            }
+        }
+    }
+}
+
+/// [`KrylovWorkspace::cg`] with a workspace of its own.
 pub fn cg<A, M>(
     a: &A,
     precond: &M,
@@ -222,114 +677,10 @@ where
     A: LinearOperator + ?Sized,
     M: LinearOperator + ?Sized,
 {
-    check_dims(a, precond, b, x);
-    let n = b.len();
-    let method = KrylovMethod::Cg;
-    let target = control.target(vo::norm(b));
-    let mut r = vec![0.0; n];
-    let mut z = vec![0.0; n];
-    let mut p = vec![0.0; n];
-    let mut q = vec![0.0; n];
-    let r0 = residual_into(a, b, x, &mut r);
-    let mut stats = initial_stats(method, r0, target)?;
-    if stats.converged {
-        return Ok(stats);
-    }
-    let cl = vo::chunk_len(n);
-    // (Re)start: p = z = M r.
-    'restart: loop {
-        precondition(precond, &r, &mut z, nullspace);
-        vo::copy(&z, &mut p);
-        let mut rz = vo::dot(&r, &z);
-        loop {
-            if stats.iterations >= control.max_iter {
-                stats.final_residual = residual_into(a, b, x, &mut r);
-                stats.converged = stats.final_residual <= target;
-                return if stats.converged {
-                    Ok(stats)
-                } else {
-                    Err(SolveError::NotConverged {
-                        method,
-                        stats,
-                        target,
-                    })
-                };
-            }
-            if rz.is_nan() || rz <= 0.0 {
-                stats.final_residual = residual_into(a, b, x, &mut r);
-                if stats.final_residual <= target {
-                    stats.converged = true;
-                    return Ok(stats);
-                }
-                let reason = if rz.is_finite() {
-                    "preconditioner not positive definite"
-                } else {
-                    "non-finite value"
-                };
-                return Err(SolveError::Breakdown {
-                    method,
-                    reason,
-                    stats,
-                });
-            }
-            a.apply_into(&p, &mut q);
-            let pq = vo::dot(&p, &q);
-            stats.iterations += 1;
-            if pq.is_nan() || pq <= 0.0 {
-                stats.final_residual = residual_into(a, b, x, &mut r);
-                let reason = if pq.is_finite() {
-                    "operator not positive definite"
-                } else {
-                    "non-finite value"
-                };
-                return Err(SolveError::Breakdown {
-                    method,
-                    reason,
-                    stats,
-                });
-            }
-            let alpha = rz / pq;
-            // x += α p, r −= α q, and ‖r‖² in one pass.
-            let mut parts = [0.0f64; 256];
-            let nparts = n.div_ceil(cl);
-            parts[..nparts]
-                .par_iter_mut()
-                .zip(x.par_chunks_mut(cl).zip(p.par_chunks(cl)))
-                .zip(r.par_chunks_mut(cl).zip(q.par_chunks(cl)))
-                .for_each(|((s, (x, p)), (r, q))| {
-                    for (xi, pi) in x.iter_mut().zip(p) {
-                        *xi += alpha * pi;
-                    }
-                    for (ri, qi) in r.iter_mut().zip(q) {
-                        *ri -= alpha * qi;
-                    }
-                    *s = vo::dot_serial(r, r);
-                });
-            let rnorm = parts[..nparts].iter().sum::<f64>().sqrt();
-            if rnorm <= target {
-                // Confirm on the true residual; on drift, restart from it.
-                stats.final_residual = residual_into(a, b, x, &mut r);
-                if stats.final_residual <= target {
-                    stats.converged = true;
-                    return Ok(stats);
-                }
-                continue 'restart;
-            }
-            precondition(precond, &r, &mut z, nullspace);
-            let rz_new = vo::dot(&r, &z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            vo::axpby(1.0, &z, beta, &mut p);
-        }
-    }
+    KrylovWorkspace::new().cg(a, precond, b, x, control, nullspace)
 }
 
-/// Preconditioned MINRES for symmetric (possibly indefinite) `a` and SPD `precond`.
-///
-/// Solves `a x = b` starting from the contents of `x`. The recurrence tracks the
-/// preconditioned residual norm `‖r‖_M`; when it has dropped by the factor the
-/// Euclidean target asks for, the true residual is computed, and the iteration
-/// continues with a tightened estimate target if that is not yet enough.
+/// [`KrylovWorkspace::minres`] with a workspace of its own.
 pub fn minres<A, M>(
     a: &A,
     precond: &M,
@@ -342,160 +693,10 @@ where
     A: LinearOperator + ?Sized,
     M: LinearOperator + ?Sized,
 {
-    check_dims(a, precond, b, x);
-    let n = b.len();
-    let method = KrylovMethod::Minres;
-    let target = control.target(vo::norm(b));
-    // Lanczos vectors are stored unnormalised: v' = γ v with z' = M v' = γ z.
-    let mut v_prev = vec![0.0; n];
-    let mut v = vec![0.0; n];
-    let mut q = vec![0.0; n];
-    let mut z = vec![0.0; n];
-    let mut z_next = vec![0.0; n];
-    let mut w_prev = vec![0.0; n];
-    let mut w = vec![0.0; n];
-
-    let r0 = residual_into(a, b, x, &mut v);
-    let mut stats = initial_stats(method, r0, target)?;
-    if stats.converged {
-        return Ok(stats);
-    }
-    precondition(precond, &v, &mut z, nullspace);
-    let vz = vo::dot(&v, &z);
-    if vz.is_nan() || vz <= 0.0 {
-        let reason = if vz.is_finite() {
-            "preconditioner not positive definite"
-        } else {
-            "non-finite value"
-        };
-        return Err(SolveError::Breakdown {
-            method,
-            reason,
-            stats,
-        });
-    }
-    let mut gamma = vz.sqrt(); // γ_k, norm of the current Lanczos vector
-    let mut gamma_prev = 1.0; // γ_{k−1} (v_prev is zero initially)
-                              // Givens rotations k−1 and k−2, and the rotated right-hand side η.
-    let (mut c, mut s) = (1.0f64, 0.0f64);
-    let (mut c_prev, mut s_prev) = (1.0f64, 0.0f64);
-    let mut eta = gamma;
-    // Relative reduction of ‖r‖_M that the Euclidean target suggests.
-    let mut estimate_target = gamma * target / r0;
-    let cl = vo::chunk_len(n);
-
-    while stats.iterations < control.max_iter {
-        // q = A z_k, z_k = z'/γ.
-        a.apply_into(&z, &mut q);
-        stats.iterations += 1;
-        let inv_g = 1.0 / gamma;
-        let delta = vo::dot(&z, &q) * inv_g * inv_g;
-        // v'_{k+1} = A z_k − δ v_k − γ_k v_{k−1}, written over q.
-        let (cq, cv, cvp) = (inv_g, delta * inv_g, gamma / gamma_prev);
-        q.par_chunks_mut(cl)
-            .zip(v.par_chunks(cl).zip(v_prev.par_chunks(cl)))
-            .for_each(|(q, (v, vp))| {
-                for ((qi, vi), vpi) in q.iter_mut().zip(v).zip(vp) {
-                    *qi = cq * *qi - cv * vi - cvp * vpi;
-                }
-            });
-        // Rotate: v_prev ← v, v ← v'_{k+1}, q ← (free).
-        std::mem::swap(&mut v_prev, &mut v);
-        std::mem::swap(&mut v, &mut q);
-        precondition(precond, &v, &mut z_next, nullspace);
-        let vz = vo::dot(&v, &z_next);
-        if vz.is_nan() || vz < 0.0 {
-            stats.final_residual = residual_into(a, b, x, &mut q);
-            let reason = if vz.is_finite() {
-                "preconditioner not positive definite"
-            } else {
-                "non-finite value"
-            };
-            return Err(SolveError::Breakdown {
-                method,
-                reason,
-                stats,
-            });
-        }
-        let gamma_next = vz.sqrt();
-        // Apply the two previous rotations to column k of the tridiagonal matrix,
-        // then a new one that annihilates γ_{k+1}.
-        let eps = s_prev * gamma;
-        let gamma_rot = c_prev * gamma;
-        let beta = c * gamma_rot + s * delta;
-        let alpha = -s * gamma_rot + c * delta;
-        let rho = alpha.hypot(gamma_next);
-        if rho.is_nan() || rho <= 0.0 {
-            stats.final_residual = residual_into(a, b, x, &mut q);
-            stats.converged = stats.final_residual <= target;
-            return if stats.converged {
-                Ok(stats)
-            } else {
-                Err(SolveError::Breakdown {
-                    method,
-                    reason: "singular Lanczos matrix",
-                    stats,
-                })
-            };
-        }
-        c_prev = c;
-        s_prev = s;
-        c = alpha / rho;
-        s = gamma_next / rho;
-        // w_k = (z_k − β w_{k−1} − ε w_{k−2}) / ρ, written over w_{k−2}; x += c η w_k.
-        let (cz, cw, cwp, cx) = (inv_g / rho, beta / rho, eps / rho, c * eta);
-        w_prev
-            .par_chunks_mut(cl)
-            .zip(w.par_chunks(cl).zip(z.par_chunks(cl)))
-            .zip(x.par_chunks_mut(cl))
-            .for_each(|((wp, (w, z)), x)| {
-                for (((wpi, wi), zi), xi) in wp.iter_mut().zip(w).zip(z).zip(x.iter_mut()) {
-                    *wpi = cz * zi - cw * wi - cwp * *wpi;
-                    *xi += cx * *wpi;
-                }
-            });
-        std::mem::swap(&mut w_prev, &mut w);
-        std::mem::swap(&mut z, &mut z_next);
-        eta *= -s;
-        gamma_prev = gamma;
-        gamma = gamma_next;
-
-        if eta.abs() <= estimate_target || gamma_next == 0.0 {
-            stats.final_residual = residual_into(a, b, x, &mut q);
-            if stats.final_residual <= target {
-                stats.converged = true;
-                return Ok(stats);
-            }
-            if gamma_next == 0.0 {
-                return Err(SolveError::Breakdown {
-                    method,
-                    reason: "Krylov space exhausted",
-                    stats,
-                });
-            }
-            // The M-norm and the Euclidean norm disagree: ask the estimate for the
-            // missing factor (and a margin), and carry on with the same recurrence.
-            estimate_target = eta.abs() * 0.5 * target / stats.final_residual;
-        }
-    }
-    stats.final_residual = residual_into(a, b, x, &mut q);
-    stats.converged = stats.final_residual <= target;
-    if stats.converged {
-        Ok(stats)
-    } else {
-        Err(SolveError::NotConverged {
-            method,
-            stats,
-            target,
-        })
-    }
+    KrylovWorkspace::new().minres(a, precond, b, x, control, nullspace)
 }
 
-/// Right-preconditioned flexible GMRES with restart length `restart`.
-///
-/// The residual estimate of right-preconditioned GMRES is the Euclidean residual
-/// norm itself; the true residual is recomputed at every restart and at the end.
-/// `precond` may vary between applications (e.g. an inner iterative solve).
+/// [`KrylovWorkspace::fgmres`] with a workspace of its own.
 pub fn fgmres<A, M>(
     a: &A,
     precond: &M,
@@ -509,118 +710,7 @@ where
     A: LinearOperator + ?Sized,
     M: LinearOperator + ?Sized,
 {
-    check_dims(a, precond, b, x);
-    assert!(restart >= 1, "restart length must be at least 1");
-    let n = b.len();
-    let m = restart;
-    let method = KrylovMethod::Fgmres;
-    let target = control.target(vo::norm(b));
-    let mut basis: Vec<Vec<f64>> = (0..=m).map(|_| vec![0.0; n]).collect();
-    let mut zs: Vec<Vec<f64>> = (0..m).map(|_| vec![0.0; n]).collect();
-    // Hessenberg matrix, column-major (m+1) × m, Givens rotations, rotated rhs.
-    let mut h = vec![0.0; (m + 1) * m];
-    let mut cs = vec![0.0; m];
-    let mut sn = vec![0.0; m];
-    let mut g = vec![0.0; m + 1];
-    let mut y = vec![0.0; m];
-
-    let r0 = residual_into(a, b, x, &mut basis[0]);
-    let mut stats = initial_stats(method, r0, target)?;
-    let mut beta = r0;
-    loop {
-        if beta <= target {
-            stats.final_residual = beta;
-            stats.converged = true;
-            return Ok(stats);
-        }
-        if stats.iterations >= control.max_iter {
-            stats.final_residual = beta;
-            return Err(SolveError::NotConverged {
-                method,
-                stats,
-                target,
-            });
-        }
-        vo::scale(1.0 / beta, &mut basis[0]);
-        g.iter_mut().for_each(|v| *v = 0.0);
-        g[0] = beta;
-        let mut k = 0; // columns built in this cycle
-        while k < m && stats.iterations < control.max_iter {
-            precondition(precond, &basis[k], &mut zs[k], nullspace);
-            let (head, tail) = basis.split_at_mut(k + 1);
-            let wv = &mut tail[0];
-            a.apply_into(&zs[k], wv);
-            stats.iterations += 1;
-            // Modified Gram–Schmidt.
-            let col = &mut h[k * (m + 1)..(k + 1) * (m + 1)];
-            for (i, vi) in head.iter().enumerate() {
-                let hik = vo::dot(wv, vi);
-                col[i] = hik;
-                vo::axpby(-hik, vi, 1.0, wv);
-            }
-            let hn = vo::norm(wv);
-            col[k + 1] = hn;
-            if !hn.is_finite() {
-                stats.final_residual = residual_into(a, b, x, &mut basis[0]);
-                return Err(SolveError::Breakdown {
-                    method,
-                    reason: "non-finite value",
-                    stats,
-                });
-            }
-            if hn > 0.0 {
-                vo::scale(1.0 / hn, wv);
-            }
-            for i in 0..k {
-                let (hi, hi1) = (col[i], col[i + 1]);
-                col[i] = cs[i] * hi + sn[i] * hi1;
-                col[i + 1] = -sn[i] * hi + cs[i] * hi1;
-            }
-            let d = col[k].hypot(col[k + 1]);
-            if d == 0.0 {
-                // A z_k = 0: the preconditioned operator is singular.
-                break;
-            }
-            cs[k] = col[k] / d;
-            sn[k] = col[k + 1] / d;
-            col[k] = d;
-            col[k + 1] = 0.0;
-            g[k + 1] = -sn[k] * g[k];
-            g[k] *= cs[k];
-            k += 1;
-            if g[k].abs() <= target || hn == 0.0 {
-                break;
-            }
-        }
-        if k == 0 {
-            stats.final_residual = beta;
-            return Err(SolveError::Breakdown {
-                method,
-                reason: "singular preconditioned operator",
-                stats,
-            });
-        }
-        // Back substitution R y = g and x += Z y.
-        for i in (0..k).rev() {
-            let mut s = g[i];
-            for j in i + 1..k {
-                s -= h[j * (m + 1) + i] * y[j];
-            }
-            y[i] = s / h[i * (m + 1) + i];
-        }
-        for (zj, &yj) in zs.iter().zip(&y[..k]) {
-            vo::axpby(yj, zj, 1.0, x);
-        }
-        beta = residual_into(a, b, x, &mut basis[0]);
-        stats.final_residual = beta;
-        if !beta.is_finite() {
-            return Err(SolveError::Breakdown {
-                method,
-                reason: "non-finite value",
-                stats,
-            });
-        }
-    }
+    KrylovWorkspace::new().fgmres(a, precond, b, x, control, restart, nullspace)
 }
 
 #[cfg(test)]

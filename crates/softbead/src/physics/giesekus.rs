@@ -38,8 +38,8 @@
 //! they are, so a steady homogeneous flow has exactly the closed-form stress at
 //! any `Δt`; the start-up is accurate to `O(Δt⁴)`.
 
-use super::spectral::{sym_eigen, sym_exp, SymEigen};
-use super::tensor::{transpose, Mat3, Sym3, SYM_IDENTITY};
+use crate::tensor::spectral::{sym_eigen, sym_exp, SymEigen};
+use crate::tensor::{transpose, Mat3, Sym3, SYM_IDENTITY};
 
 /// The liquid's constitutive parameters, in units of `η_m` and `1/γ̇`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -185,7 +185,7 @@ pub fn steady_shear_closed_form(mobility: f64, weissenberg: f64) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::spectral::sym_log;
+    use crate::tensor::spectral::sym_log;
 
     #[test]
     fn closed_form_matches_the_design_example() {
@@ -206,22 +206,22 @@ mod tests {
             [2.0, 0.7, 1.3, 0.4, -0.2, 0.1],
             [5.0, 0.3, 1.0, 1.1, 0.0, 0.0],
         ] {
-            let cm = crate::physics::tensor::sym_to_mat(&c);
-            let lc = crate::physics::tensor::mat_mul(&l, &cm);
+            let cm = crate::tensor::sym_to_mat(&c);
+            let lc = crate::tensor::mat_mul(&l, &cm);
             let mut cdot = [[0.0; 3]; 3];
             let cmi = [
                 [cm[0][0] - 1.0, cm[0][1], cm[0][2]],
                 [cm[1][0], cm[1][1] - 1.0, cm[1][2]],
                 [cm[2][0], cm[2][1], cm[2][2] - 1.0],
             ];
-            let sq = crate::physics::tensor::mat_mul(&cmi, &cmi);
+            let sq = crate::tensor::mat_mul(&cmi, &cmi);
             for i in 0..3 {
                 for j in 0..3 {
                     cdot[i][j] = lc[i][j] + lc[j][i]
                         - (cmi[i][j] + law.mobility * sq[i][j]) / law.relaxation_time;
                 }
             }
-            let cdot = crate::physics::tensor::mat_to_sym(&cdot);
+            let cdot = crate::tensor::mat_to_sym(&cdot);
             let eps = 1e-6;
             let plus = sym_log(&std::array::from_fn(|k| c[k] + eps * cdot[k]));
             let minus = sym_log(&std::array::from_fn(|k| c[k] - eps * cdot[k]));

@@ -4,5 +4,3 @@
 
 pub mod giesekus;
 pub mod particle;
-pub mod spectral;
-pub mod tensor;

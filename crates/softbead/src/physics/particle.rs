@@ -12,7 +12,7 @@
 //! simple shear (nilpotent `L`) it is exact: `B = I + γ(e_x e_yᵀ + e_y e_xᵀ) + γ² e_x e_xᵀ`,
 //! so `τ_xy = G_p γ`, `N1 = G_p γ²`, `N2 = 0`.
 
-use super::tensor::{cayley, congruence, transpose, Mat3, Sym3, SYM_IDENTITY};
+use crate::tensor::{cayley, congruence, transpose, Mat3, Sym3, SYM_IDENTITY};
 
 /// Material law of the particle.
 #[derive(Clone, Copy, Debug, PartialEq)]

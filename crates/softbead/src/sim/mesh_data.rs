@@ -15,7 +15,7 @@ use crate::la::direct::DirectError;
 use crate::la::CsrMatrix;
 use crate::mesh::periodic::PeriodicMap;
 use crate::mesh::{Point, QuadraticMesh, Subdomain};
-use crate::physics::tensor::{Mat3, Sym3};
+use crate::tensor::{Mat3, Sym3};
 
 use super::simulation::SimulationError;
 

@@ -58,7 +58,7 @@ use crate::mesh::gmsh::Gmsh;
 use crate::mesh::mesher::MeshSizes;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::Giesekus;
-use crate::physics::tensor::{Mat3, Sym3};
+use crate::tensor::{Mat3, Sym3};
 
 /// The suspending liquid.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -8,7 +8,7 @@ use crate::fem::stokes::StokesSpace;
 use crate::fem::subdomain::SubdomainSpace;
 use crate::mesh::{Point, QuadraticMesh, Subdomain};
 use crate::physics::particle::NeoHookean;
-use crate::physics::tensor::{sym_min_eigenvalue, Sym3};
+use crate::tensor::{sym_min_eigenvalue, Sym3};
 use rayon::prelude::*;
 
 impl Simulation {

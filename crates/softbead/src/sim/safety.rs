@@ -35,7 +35,7 @@
 use super::faults::{self, FaultKind};
 use super::{Simulation, SimulationError, State, StepReport};
 use crate::ale::remesh::mesh_health;
-use crate::physics::tensor::sym_min_eigenvalue;
+use crate::tensor::sym_min_eigenvalue;
 use std::fmt;
 
 /// Limits of the checks and of the recovery.

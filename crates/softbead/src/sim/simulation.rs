@@ -14,7 +14,7 @@ use crate::mesh::mesher::{MeshError, Mesher};
 use crate::mesh::periodic::PeriodicError;
 use crate::mesh::surface::SurfaceMesh;
 use crate::mesh::{BoxDomain, Point, QuadraticMesh, Subdomain};
-use crate::physics::tensor::SYM_IDENTITY;
+use crate::tensor::SYM_IDENTITY;
 use std::time::Instant;
 
 /// Why a simulation could not start or continue.

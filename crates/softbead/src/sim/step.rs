@@ -21,8 +21,8 @@ use crate::fem::transport::SupgParameter;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::log_conformation_step;
 use crate::physics::particle::{upper_convected_stretch, NeoHookean};
-use crate::physics::spectral::{sym_exp, sym_log};
-use crate::physics::tensor::{sym_min_eigenvalue, Mat3, Sym3};
+use crate::tensor::spectral::{sym_exp, sym_log};
+use crate::tensor::{sym_min_eigenvalue, Mat3, Sym3};
 use rayon::prelude::*;
 use std::time::Instant;
 

@@ -25,7 +25,7 @@
 use super::Check;
 use crate::mesh::{structured::box_mesh, BoxDomain, QuadraticMesh};
 use crate::physics::giesekus::{steady_shear_closed_form, Giesekus};
-use crate::physics::tensor::{mat_mul, sym_to_mat, Mat3, Sym3};
+use crate::tensor::{mat_mul, sym_to_mat, Mat3, Sym3};
 use crate::sim::{Liquid, Parameters, Simulation, SimulationError};
 
 /// The (α, Wi) grid of the steady-shear checks.
@@ -165,7 +165,7 @@ fn conformation_rate(law: &Giesekus, c: &Mat3) -> Mat3 {
 /// The reference start-up: RK4 on the conformation ODE with steps of at most
 /// 1e-4, sampled at `times`; returns `(τ_xy, N1)` there.
 pub fn reference_startup(law: &Giesekus, times: &[f64]) -> Vec<[f64; 2]> {
-    let mut c = sym_to_mat(&crate::physics::tensor::SYM_IDENTITY);
+    let mut c = sym_to_mat(&crate::tensor::SYM_IDENTITY);
     let mut t = 0.0;
     let g = law.modulus();
     let combine = |c: &Mat3, a: f64, k: &Mat3| -> Mat3 {

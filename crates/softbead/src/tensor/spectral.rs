@@ -5,13 +5,13 @@
 //! `(p, q)` zeroes `S_pq`; the sum of squares of the off-diagonal entries falls
 //! quadratically, so a few sweeps reach round-off (Golub & Van Loan, §8.5).
 //! Jacobi is chosen over the closed-form eigenvalues of
-//! [`super::tensor::symmetric_eigenvalues3`] because it also gives accurate
+//! [`super::symmetric_eigenvalues3`] because it also gives accurate
 //! eigenvectors for (nearly) repeated eigenvalues, as at `C = I`.
 //!
 //! A function of a symmetric tensor is `f(S) = R diag(f(sᵢ)) Rᵀ`: `exp` maps the
 //! log-conformation `Ψ` to the conformation `C = e^Ψ`, `ln` back.
 
-use super::tensor::{mat_to_sym, sym_to_mat, Mat3, Sym3};
+use super::{mat_to_sym, sym_to_mat, Mat3, Sym3};
 
 /// Eigenvalues and eigenvectors of a symmetric tensor.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -28,7 +28,7 @@ impl SymEigen {
     pub fn compose(&self, d: [f64; 3]) -> Sym3 {
         let r = &self.vectors;
         let mut s = [0.0; 6];
-        for (k, &[i, j]) in super::tensor::SYM_INDEX.iter().enumerate() {
+        for (k, &[i, j]) in super::SYM_INDEX.iter().enumerate() {
             s[k] = r[i][0] * d[0] * r[j][0] + r[i][1] * d[1] * r[j][1] + r[i][2] * d[2] * r[j][2];
         }
         s
@@ -136,7 +136,7 @@ pub fn sym_log(s: &Sym3) -> Sym3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::tensor::{mat_mul, transpose, SYM_IDENTITY};
+    use crate::tensor::{mat_mul, transpose, SYM_IDENTITY};
 
     fn check_decomposition(s: Sym3) {
         let e = sym_eigen(&s);

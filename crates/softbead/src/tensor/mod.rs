@@ -1,5 +1,12 @@
 //! Small dense tensors: 3×3 matrices and symmetric tensors stored as
-//! `[xx, yy, zz, xy, xz, yz]`.
+//! `[xx, yy, zz, xy, xz, yz]`, with their algebra (products, congruence, the
+//! inverse, the Cayley transform, closed-form eigenvalues).
+//!
+//! On the lowest floor of the crate (beside `la` and `mesh`): the element maps of
+//! `fem`, the constitutive models of `physics`, the field transfer of `ale` and the
+//! shape metrics of `analysis` all use it, so it imports nothing from the crate.
+
+pub mod spectral;
 
 /// A 3×3 matrix, row-major: `m[i][j]`.
 pub type Mat3 = [[f64; 3]; 3];
@@ -68,7 +75,32 @@ pub fn sym_double_dot(a: &Sym3, b: &Sym3) -> f64 {
 }
 
 /// Determinant and inverse of a 3×3 matrix.
-pub use crate::fem::element::invert3;
+#[inline]
+pub fn invert3(m: [[f64; 3]; 3]) -> (f64, [[f64; 3]; 3]) {
+    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
+    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+    let r = 1.0 / det;
+    let inv = [
+        [
+            c00 * r,
+            (m[0][2] * m[2][1] - m[0][1] * m[2][2]) * r,
+            (m[0][1] * m[1][2] - m[0][2] * m[1][1]) * r,
+        ],
+        [
+            c01 * r,
+            (m[0][0] * m[2][2] - m[0][2] * m[2][0]) * r,
+            (m[0][2] * m[1][0] - m[0][0] * m[1][2]) * r,
+        ],
+        [
+            c02 * r,
+            (m[0][1] * m[2][0] - m[0][0] * m[2][1]) * r,
+            (m[0][0] * m[1][1] - m[0][1] * m[1][0]) * r,
+        ],
+    ];
+    (det, inv)
+}
 
 /// The Cayley transform `(I − A/2)⁻¹ (I + A/2)`: a second-order approximation of
 /// `exp(A)` that is exactly orthogonal for antisymmetric `A` (pure rotation
@@ -139,5 +171,18 @@ mod tests {
         assert!((f[0][1] - 0.2).abs() < 1e-15 && (f[0][0] - 1.0).abs() < 1e-15);
         let b = congruence(&f, &SYM_IDENTITY);
         assert!((b[0] - 1.04).abs() < 1e-14 && (b[3] - 0.2).abs() < 1e-14);
+    }
+
+    #[test]
+    fn inverse_is_inverse() {
+        let m = [[2.0, 0.3, -0.1], [0.4, 1.5, 0.2], [-0.3, 0.1, 1.1]];
+        let (det, inv) = invert3(m);
+        assert!(det > 0.0);
+        for a in 0..3 {
+            for b in 0..3 {
+                let s: f64 = (0..3).map(|k| m[a][k] * inv[k][b]).sum();
+                assert!((s - if a == b { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
     }
 }
