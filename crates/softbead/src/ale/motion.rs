@@ -36,7 +36,7 @@ use crate::fem::element::{
     affine_jacobian, p2_triangle, p2_triangle_tangents, MapAtPoint, BARYCENTRIC_GRAD,
 };
 use crate::fem::quadrature::Quadrature;
-use crate::la::direct::{DirectError, SparseLu, SymmetricDirectSolver};
+use crate::la::direct::{DirectError, DirectWorkspace, SparseLu, SymmetricDirectSolver};
 use crate::la::{CsrMatrix, SparsityPattern};
 use crate::mesh::{cross, dot, norm, periodic::PeriodicMap, sub, FaceTag, Point, QuadraticMesh};
 use crate::tensor::invert3;
@@ -59,6 +59,8 @@ pub struct MeshMotion {
     /// Stiffness coupling unknowns (rows) to surface vertices (columns: vertex index).
     coupling: CsrMatrix,
     solver: SymmetricDirectSolver,
+    /// The extension solves' scratch.
+    workspace: DirectWorkspace,
 }
 
 /// The velocity of every geometry node and the box's translation velocity.
@@ -195,6 +197,7 @@ impl MeshMotion {
             stiffness,
             coupling,
             solver,
+            workspace: DirectWorkspace::new(),
         })
     }
 
@@ -281,7 +284,8 @@ impl MeshMotion {
         }
         let mut ext = vec![0.0; n];
         for a in 0..3 {
-            self.solver.solve_into(&self.stiffness, &rhs[a], &mut ext)?;
+            self.solver
+                .solve_into(&self.stiffness, &rhs[a], &mut ext, &mut self.workspace)?;
             for v in 0..nv {
                 let i = self.unknown_of_vertex[v];
                 if i != u32::MAX {

@@ -10,7 +10,7 @@ use super::assembly::{assemble, ElementBlock, SharedTarget};
 use super::element::{map_point, MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use super::subdomain::SubdomainSpace;
-use crate::la::direct::{DirectError, SymmetricDirectSolver};
+use crate::la::direct::{DirectError, DirectWorkspace, SymmetricDirectSolver};
 use crate::la::CsrMatrix;
 use crate::mesh::{Point, QuadraticMesh};
 
@@ -30,6 +30,8 @@ pub struct PointData<'a> {
 pub struct Projector {
     mass: CsrMatrix,
     solver: SymmetricDirectSolver,
+    /// The solves' scratch.
+    workspace: DirectWorkspace,
     affine: Tabulation,
     curved: Tabulation,
 }
@@ -42,6 +44,7 @@ impl Projector {
         Ok(Projector {
             mass: CsrMatrix::zeros(space.pattern.clone()),
             solver,
+            workspace: DirectWorkspace::new(),
             affine: Tabulation::new(Quadrature::tetrahedron(2)),
             curved: Tabulation::new(Quadrature::tetrahedron(5)),
         })
@@ -83,7 +86,7 @@ impl Projector {
     /// Projects the `N`-component integrand `f` (called at every quadrature point
     /// of every subdomain cell); returns `N` values per dof.
     pub fn project<const N: usize>(
-        &self,
+        &mut self,
         space: &SubdomainSpace,
         mesh: &QuadraticMesh,
         f: impl Fn(&PointData<'_>) -> [f64; N] + Sync,
@@ -125,8 +128,12 @@ impl Projector {
         let mut out = vec![[0.0; N]; n];
         let mut x = vec![0.0; n];
         for m in 0..N {
-            self.solver
-                .solve_into(&self.mass, &rhs[m * n..(m + 1) * n], &mut x)?;
+            self.solver.solve_into(
+                &self.mass,
+                &rhs[m * n..(m + 1) * n],
+                &mut x,
+                &mut self.workspace,
+            )?;
             for (o, v) in out.iter_mut().zip(&x) {
                 o[m] = *v;
             }

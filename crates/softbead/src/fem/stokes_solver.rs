@@ -22,12 +22,12 @@
 use super::stokes::StokesSpace;
 use super::stokes_preconditioner::assemble_preconditioner_matrices;
 use crate::la::amg::{Amg, AmgParams};
-use crate::la::direct::{DirectError, FactorPrecision, SymmetricDirectSolver};
-use crate::la::krylov::{fgmres, minres, SolverControl};
+use crate::la::direct::{DirectError, DirectWorkspace, FactorPrecision, SymmetricDirectSolver};
+use crate::la::krylov::{KrylovWorkspace, SolverControl};
 use crate::la::ops::{BlockDiagonal, ChebyshevJacobi};
 use crate::la::{CsrMatrix, LinearOperator};
 use crate::mesh::QuadraticMesh;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// Which linear solver to use for Stokes systems.
@@ -122,10 +122,18 @@ pub struct SolverMemory {
 /// factorisation's worth of extra iterations
 /// ([`StokesSolver::refactor_after_extra_iterations`]), or when FGMRES does not
 /// converge within [`StokesSolver::max_reuse_iterations`].
+///
+/// The solver owns the scratch of its solves (the Krylov vectors, the
+/// triangular solves' workspace), grown on the first solve and reused by every
+/// later one on the mesh.
 pub struct StokesSolver {
     kind: StokesSolverKind,
     direct: Option<SymmetricDirectSolver>,
     iterative: Option<IterativePreconditioner>,
+    /// The Krylov methods' work vectors.
+    krylov: KrylovWorkspace,
+    /// The factors' solves' scratch.
+    direct_workspace: DirectWorkspace,
     /// Precision of the current factors (`None` before the first factorisation).
     factors: Option<FactorPrecision>,
     /// Relative residual requested.
@@ -164,6 +172,8 @@ impl StokesSolver {
             kind,
             direct: None,
             iterative: None,
+            krylov: KrylovWorkspace::new(),
+            direct_workspace: DirectWorkspace::new(),
             factors: None,
             tolerance,
             max_reuse_iterations: 12,
@@ -288,7 +298,7 @@ impl StokesSolver {
                 max_iter: 2000,
             };
             let t = Instant::now();
-            let result = minres(a, &precond, b, x, &control, None);
+            let result = self.krylov.minres(a, &precond, b, x, &control, None);
             stats.solve_s = t.elapsed().as_secs_f64();
             return match result {
                 Ok(s) => {
@@ -314,8 +324,11 @@ impl StokesSolver {
                 abs_tol: 0.0,
                 max_iter: self.max_reuse_iterations,
             };
-            let precond = Factors(solver);
-            let reused = fgmres(a, &precond, b, x, &control, self.max_reuse_iterations, None);
+            let precond = Factors::new(solver, &mut self.direct_workspace);
+            let restart = self.max_reuse_iterations;
+            let reused = self
+                .krylov
+                .fgmres(a, &precond, b, x, &control, restart, None);
             stats.solve_s = t.elapsed().as_secs_f64();
             // Otherwise refactorise (the solve below starts afresh from zero).
             if let Ok(s) = reused {
@@ -343,9 +356,9 @@ impl StokesSolver {
                 abs_tol: 0.0,
                 max_iter: self.max_fresh_iterations,
             };
-            let fresh = fgmres(
+            let fresh = self.krylov.fgmres(
                 a,
-                &Factors(solver),
+                &Factors::new(solver, &mut self.direct_workspace),
                 b,
                 x,
                 &control,
@@ -446,22 +459,37 @@ fn solve_with(
 }
 
 /// An `LDLᵀ` factorisation (of this matrix or a nearby one) as a preconditioner:
-/// `y = M⁻¹ x`.
-struct Factors<'a>(&'a SymmetricDirectSolver);
+/// `y = M⁻¹ x`, with the scratch lent by the solver's owner (behind a lock, as
+/// [`LinearOperator`] applies through a shared reference; the Krylov methods apply
+/// it from one thread, so the lock is never contended).
+struct Factors<'a> {
+    solver: &'a SymmetricDirectSolver,
+    workspace: Mutex<&'a mut DirectWorkspace>,
+}
+
+impl<'a> Factors<'a> {
+    fn new(solver: &'a SymmetricDirectSolver, workspace: &'a mut DirectWorkspace) -> Self {
+        Factors {
+            solver,
+            workspace: Mutex::new(workspace),
+        }
+    }
+}
 
 impl LinearOperator for Factors<'_> {
     fn nrows(&self) -> usize {
-        self.0.num_rows()
+        self.solver.num_rows()
     }
 
     fn ncols(&self) -> usize {
-        self.0.num_rows()
+        self.solver.num_rows()
     }
 
     fn apply_into(&self, x: &[f64], y: &mut [f64]) {
         y.copy_from_slice(x);
-        self.0
-            .apply_factor_in_place(y)
+        let mut workspace = self.workspace.lock().unwrap_or_else(|e| e.into_inner());
+        self.solver
+            .apply_factor_in_place(y, &mut workspace)
             .expect("only used once factorised");
     }
 }

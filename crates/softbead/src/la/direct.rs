@@ -10,6 +10,11 @@
 //! The symbolic analysis depends only on the sparsity pattern: it is computed once
 //! per mesh and reused by every numeric factorisation.
 //!
+//! Scratch memory is faer's way: the solves take a [`DirectWorkspace`] that the
+//! caller makes once (per mesh, beside the solver) and lends in, so a solve in the
+//! time loop allocates nothing; the factorisations and [`SparseLu`]'s solves keep
+//! their scratch in the solver, which is made once per mesh.
+//!
 //! The factors may be kept in single precision ([`FactorPrecision::Single`]): the
 //! matrix is rounded to `f32` and factorised there, so the factors are those of a
 //! matrix `A + δA` with `‖δA‖ ≈ ε₃₂‖A‖` (`ε₃₂ ≈ 6e-8`), and `M⁻¹A = I + E` with
@@ -19,7 +24,7 @@
 //! factors, which is what the triangular solves are bound by.
 
 use super::{CsrMatrix, SparsityPattern};
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::{LdltParams, LdltRegularization};
 use faer::mat::MatMut;
 use faer::sparse::linalg::cholesky::{
@@ -77,6 +82,44 @@ enum FactorValues {
     Single(Vec<f32>),
 }
 
+/// faer's scratch memory: grown to the largest request so far, then reused.
+#[derive(Default)]
+struct Scratch {
+    buffer: Option<MemBuffer>,
+    held: Option<StackReq>,
+}
+
+impl Scratch {
+    /// A stack of at least `req`.
+    fn stack(&mut self, req: StackReq) -> Result<&mut MemStack, DirectError> {
+        let want = self.held.map_or(req, |held| held.or(req));
+        if self.held != Some(want) || self.buffer.is_none() {
+            self.buffer = Some(MemBuffer::try_new(want).map_err(|_| {
+                DirectError::Factorisation("out of memory for faer's workspace".into())
+            })?);
+            self.held = Some(want);
+        }
+        Ok(MemStack::new(self.buffer.as_mut().expect("made above")))
+    }
+}
+
+/// The scratch of [`SymmetricDirectSolver`]'s solves (the triangular solves'
+/// stack, the single-precision copy of a right-hand side, the refinement's
+/// residual), owned by the caller and lent to each solve. It grows on first use.
+#[derive(Default)]
+pub struct DirectWorkspace {
+    stack: Scratch,
+    single: Vec<f32>,
+    residual: Vec<f64>,
+}
+
+impl DirectWorkspace {
+    /// An empty workspace.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
 /// A reusable `LDLᵀ` solver for one sparsity pattern.
 pub struct SymmetricDirectSolver {
     pattern: Arc<SparsityPattern>,
@@ -86,6 +129,8 @@ pub struct SymmetricDirectSolver {
     symbolic: SymbolicCholesky<u32>,
     factor: FactorValues,
     factorised: bool,
+    /// The numeric factorisation's scratch.
+    scratch: Scratch,
     /// Relative residual at which refinement stops.
     pub tolerance: f64,
     /// Maximum refinement steps.
@@ -150,6 +195,7 @@ impl SymmetricDirectSolver {
             symbolic,
             factor: FactorValues::Double(Vec::new()),
             factorised: false,
+            scratch: Scratch::default(),
             tolerance: 1e-12,
             max_refinements: 10,
         })
@@ -223,7 +269,7 @@ impl SymmetricDirectSolver {
     /// The numeric `LDLᵀ` of the upper triangle `upper` (the analysed pattern) into
     /// `values`, pivots of the wrong sign or below `epsilon` replaced by `±delta`.
     fn factorize_as<T: faer::traits::ComplexField<Real = T> + Copy>(
-        &self,
+        &mut self,
         upper: &[T],
         values: &mut Vec<T>,
         delta: T,
@@ -237,13 +283,9 @@ impl SymmetricDirectSolver {
         values.resize(self.symbolic.len_val(), T::zero_impl());
         let par = Par::rayon(0);
         let params: Spec<LdltParams, T> = Default::default();
-        let mut mem = MemBuffer::try_new(
-            self.symbolic
-                .factorize_numeric_ldlt_scratch::<T>(par, params),
-        )
-        .map_err(|_| {
-            DirectError::Factorisation("out of memory for the factorisation workspace".into())
-        })?;
+        let stack = self
+            .scratch
+            .stack(self.symbolic.factorize_numeric_ldlt_scratch::<T>(par, params))?;
         self.symbolic
             .factorize_numeric_ldlt(
                 values,
@@ -255,7 +297,7 @@ impl SymmetricDirectSolver {
                     dynamic_regularization_epsilon: epsilon,
                 },
                 par,
-                MemStack::new(&mut mem),
+                stack,
                 params,
             )
             .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
@@ -267,22 +309,29 @@ impl SymmetricDirectSolver {
         self.pattern.nrows()
     }
 
-    /// Applies the factorisation once: `x = (LDLᵀ)⁻¹ b`, in place.
-    pub fn apply_factor_in_place(&self, x: &mut [f64]) -> Result<(), DirectError> {
+    /// Applies the factorisation once: `x = (LDLᵀ)⁻¹ b`, in place, with the scratch
+    /// of `workspace`.
+    pub fn apply_factor_in_place(
+        &self,
+        x: &mut [f64],
+        workspace: &mut DirectWorkspace,
+    ) -> Result<(), DirectError> {
         if !self.factorised {
             return Err(DirectError::NotFactorised);
         }
         match &self.factor {
-            FactorValues::Double(values) => self.solve_with(values, x),
+            FactorValues::Double(values) => self.solve_with(values, x, &mut workspace.stack)?,
             FactorValues::Single(values) => {
                 // Scaled so that no entry under- or overflows in f32.
                 let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 if scale == 0.0 {
                     return Ok(());
                 }
-                let mut y: Vec<f32> = x.iter().map(|&v| (v / scale) as f32).collect();
-                self.solve_with(values, &mut y);
-                for (xi, yi) in x.iter_mut().zip(&y) {
+                let y = &mut workspace.single;
+                y.clear();
+                y.extend(x.iter().map(|&v| (v / scale) as f32));
+                self.solve_with(values, y, &mut workspace.stack)?;
+                for (xi, yi) in x.iter_mut().zip(y.iter()) {
                     *xi = f64::from(*yi) * scale;
                 }
             }
@@ -295,37 +344,57 @@ impl SymmetricDirectSolver {
         &self,
         values: &[T],
         x: &mut [T],
-    ) {
+        scratch: &mut Scratch,
+    ) -> Result<(), DirectError> {
         // One thread: a single right-hand side's triangular solves are bound by
         // memory traffic, and splitting them costs more in synchronisation than
         // the second core adds (measured: 10–14 % faster on one thread).
         let par = Par::Seq;
         let ldlt = LdltRef::new(&self.symbolic, values);
-        let mut mem = MemBuffer::new(self.symbolic.solve_in_place_scratch::<T>(1, par));
+        let stack = scratch.stack(self.symbolic.solve_in_place_scratch::<T>(1, par))?;
         let rhs = MatMut::from_column_major_slice_mut(x, x.len(), 1);
-        ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
+        ldlt.solve_in_place_with_conj(Conj::No, rhs, par, stack);
+        Ok(())
     }
 
     /// Solves `A x = b` with iterative refinement against `a` (the factorised
     /// matrix, or one close to it: the factorisation then acts as a preconditioner
     /// of the refinement).
+    /// The scratch is lent in by `workspace`.
     pub fn solve_into(
         &self,
         a: &CsrMatrix,
         b: &[f64],
         x: &mut [f64],
+        workspace: &mut DirectWorkspace,
     ) -> Result<DirectStats, DirectError> {
         let bnorm = super::norm2(b).max(1e-300);
         x.copy_from_slice(b);
-        self.apply_factor_in_place(x)?;
-        let mut r = vec![0.0; b.len()];
+        self.apply_factor_in_place(x, workspace)?;
+        let mut r = std::mem::take(&mut workspace.residual);
+        r.resize(b.len(), 0.0);
+        let result = self.refine(a, b, x, &mut r, bnorm, workspace);
+        workspace.residual = r;
+        result
+    }
+
+    /// The refinement loop of [`Self::solve_into`], with the residual in `r`.
+    fn refine(
+        &self,
+        a: &CsrMatrix,
+        b: &[f64],
+        x: &mut [f64],
+        r: &mut [f64],
+        bnorm: f64,
+        workspace: &mut DirectWorkspace,
+    ) -> Result<DirectStats, DirectError> {
         let mut stats = DirectStats::default();
         loop {
-            a.mul_vec_into(x, &mut r);
+            a.mul_vec_into(x, r);
             for (ri, bi) in r.iter_mut().zip(b) {
                 *ri = bi - *ri;
             }
-            stats.relative_residual = super::norm2(&r) / bnorm;
+            stats.relative_residual = super::norm2(r) / bnorm;
             if stats.relative_residual <= self.tolerance {
                 return Ok(stats);
             }
@@ -336,8 +405,8 @@ impl SymmetricDirectSolver {
                     tolerance: self.tolerance,
                 });
             }
-            self.apply_factor_in_place(&mut r)?;
-            super::axpy(1.0, &r, x);
+            self.apply_factor_in_place(r, workspace)?;
+            super::axpy(1.0, r, x);
             stats.refinements += 1;
         }
     }
@@ -367,7 +436,9 @@ mod tests {
         let x_exact = [1.0, -2.0, 0.5];
         let b = a.mul_vec(&x_exact);
         let mut x = vec![0.0; 3];
-        let stats = s.solve_into(&a, &b, &mut x).unwrap();
+        let stats = s
+            .solve_into(&a, &b, &mut x, &mut DirectWorkspace::new())
+            .unwrap();
         assert!(stats.relative_residual < 1e-12);
         for i in 0..3 {
             assert!((x[i] - x_exact[i]).abs() < 1e-12);
@@ -383,8 +454,10 @@ mod tests {
 pub struct SparseLu {
     pattern: Arc<SparsityPattern>,
     col_ptr: Vec<u32>,
-    symbolic: faer::sparse::linalg::solvers::SymbolicLu<u32>,
-    numeric: Option<faer::sparse::linalg::solvers::Lu<u32, f64>>,
+    symbolic: faer::sparse::linalg::lu::SymbolicLu<u32>,
+    numeric: Option<faer::sparse::linalg::lu::NumericLu<u32, f64>>,
+    /// The factorisation's and the solves' scratch.
+    scratch: Scratch,
 }
 
 impl SparseLu {
@@ -401,13 +474,14 @@ impl SparseLu {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, pattern.col_idx());
-        let symbolic = faer::sparse::linalg::solvers::SymbolicLu::try_new(sym)
+        let symbolic = faer::sparse::linalg::lu::factorize_symbolic_lu(sym, Default::default())
             .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
         Ok(SparseLu {
             pattern,
             col_ptr,
             symbolic,
             numeric: None,
+            scratch: Scratch::default(),
         })
     }
 
@@ -421,21 +495,34 @@ impl SparseLu {
             SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, self.pattern.col_idx()),
             matrix.values(),
         );
-        let lu =
-            faer::sparse::linalg::solvers::Lu::try_new_with_symbolic(self.symbolic.clone(), at)
-                .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
-        self.numeric = Some(lu);
+        // As faer's `Lu::try_new_with_symbolic`, with the scratch kept.
+        self.numeric = None;
+        let mut numeric = faer::sparse::linalg::lu::NumericLu::new();
+        let par = faer::get_global_parallelism();
+        let stack = self.scratch.stack(
+            self.symbolic
+                .factorize_numeric_lu_scratch::<f64>(par, Default::default()),
+        )?;
+        self.symbolic
+            .factorize_numeric_lu(&mut numeric, at, par, stack, Default::default())
+            .map_err(|e| DirectError::Factorisation(format!("{e:?}")))?;
+        self.numeric = Some(numeric);
         Ok(())
     }
 
     /// Solves `A X = B` in place for the columns of `rhs` (column-major, `n × k`).
-    pub fn solve_in_place(&self, rhs: &mut [f64], num_rhs: usize) -> Result<(), DirectError> {
-        use faer::linalg::solvers::SolveCore;
-        let lu = self.numeric.as_ref().ok_or(DirectError::NotFactorised)?;
+    pub fn solve_in_place(&mut self, rhs: &mut [f64], num_rhs: usize) -> Result<(), DirectError> {
+        let numeric = self.numeric.as_ref().ok_or(DirectError::NotFactorised)?;
         let n = self.pattern.nrows();
         assert_eq!(rhs.len(), n * num_rhs);
         let m = MatMut::from_column_major_slice_mut(rhs, n, num_rhs);
-        lu.solve_transpose_in_place_with_conj(Conj::No, m);
+        let par = faer::get_global_parallelism();
+        let stack = self.scratch.stack(
+            self.symbolic
+                .solve_transpose_in_place_scratch::<f64>(num_rhs, par),
+        )?;
+        faer::sparse::linalg::lu::LuRef::new_unchecked(&self.symbolic, numeric)
+            .solve_transpose_in_place_with_conj(Conj::No, m, par, stack);
         Ok(())
     }
 }
