@@ -22,12 +22,12 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use softbead::mesh::Subdomain;
-use softbead::tensor::spectral::sym_exp;
-use softbead::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
 use softbead::run::{
     step_plan, Bookkeeping, Observer, OutputEntry, Outputs, Run, RunError, SeriesRow,
 };
 use softbead::sim::{Recovery, Simulation};
+use softbead::tensor::spectral::sym_exp;
+use softbead::tensor::{sym_to_mat, Sym3, SYM_IDENTITY};
 use softbead_cli::config::Config;
 use softbead_cli::memory;
 use softbead_cli::run::{

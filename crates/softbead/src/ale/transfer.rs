@@ -40,8 +40,8 @@
 //! periodically into it.
 
 use crate::fem::element::{
-    affine_jacobian, barycentric, map_point, p2_ref_gradients, p2_reference_nodes,
-    p2_values, MapAtPoint, P2_NODES,
+    affine_jacobian, barycentric, map_point, p2_ref_gradients, p2_reference_nodes, p2_values,
+    MapAtPoint, P2_NODES,
 };
 use crate::fem::subdomain::SubdomainSpace;
 use crate::mesh::bins::BinGrid;

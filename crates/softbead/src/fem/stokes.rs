@@ -523,9 +523,14 @@ pub fn assemble_stokes(
             local,
         );
     };
-    assemble(&space.colouring, LocalStokes::default, kernel, |c, local| {
-        lift_and_scatter(space, problem.boundary, &target, c, local);
-    });
+    assemble(
+        &space.colouring,
+        LocalStokes::default,
+        kernel,
+        |c, local| {
+            lift_and_scatter(space, problem.boundary, &target, c, local);
+        },
+    );
     if let Some(p) = pinned {
         target.add_matrix(p, p as u32, 1.0);
     }

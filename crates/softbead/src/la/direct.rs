@@ -283,9 +283,10 @@ impl SymmetricDirectSolver {
         values.resize(self.symbolic.len_val(), T::zero_impl());
         let par = Par::rayon(0);
         let params: Spec<LdltParams, T> = Default::default();
-        let stack = self
-            .scratch
-            .stack(self.symbolic.factorize_numeric_ldlt_scratch::<T>(par, params))?;
+        let stack = self.scratch.stack(
+            self.symbolic
+                .factorize_numeric_ldlt_scratch::<T>(par, params),
+        )?;
         self.symbolic
             .factorize_numeric_ldlt(
                 values,

@@ -271,8 +271,8 @@ impl KrylovWorkspace {
         let n = b.len();
         let method = KrylovMethod::Cg;
         let target = control.target(vo::norm(b));
-        let [mut r, mut z, mut p, mut q] = self.vectors(n);
-        let r0 = residual_into(a, b, x, &mut r);
+        let [r, z, p, q] = self.vectors(n);
+        let r0 = residual_into(a, b, x, r);
         let mut stats = initial_stats(method, r0, target)?;
         if stats.converged {
             return Ok(stats);
@@ -280,12 +280,12 @@ impl KrylovWorkspace {
         let cl = vo::chunk_len(n);
         // (Re)start: p = z = M r.
         'restart: loop {
-            precondition(precond, &r, &mut z, nullspace);
-            vo::copy(&z, &mut p);
-            let mut rz = vo::dot(&r, &z);
+            precondition(precond, r, z, nullspace);
+            vo::copy(z, p);
+            let mut rz = vo::dot(r, z);
             loop {
                 if stats.iterations >= control.max_iter {
-                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    stats.final_residual = residual_into(a, b, x, r);
                     stats.converged = stats.final_residual <= target;
                     return if stats.converged {
                         Ok(stats)
@@ -298,7 +298,7 @@ impl KrylovWorkspace {
                     };
                 }
                 if rz.is_nan() || rz <= 0.0 {
-                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    stats.final_residual = residual_into(a, b, x, r);
                     if stats.final_residual <= target {
                         stats.converged = true;
                         return Ok(stats);
@@ -314,11 +314,11 @@ impl KrylovWorkspace {
                         stats,
                     });
                 }
-                a.apply_into(&p, &mut q);
-                let pq = vo::dot(&p, &q);
+                a.apply_into(p, q);
+                let pq = vo::dot(p, q);
                 stats.iterations += 1;
                 if pq.is_nan() || pq <= 0.0 {
-                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    stats.final_residual = residual_into(a, b, x, r);
                     let reason = if pq.is_finite() {
                         "operator not positive definite"
                     } else {
@@ -350,18 +350,18 @@ impl KrylovWorkspace {
                 let rnorm = parts[..nparts].iter().sum::<f64>().sqrt();
                 if rnorm <= target {
                     // Confirm on the true residual; on drift, restart from it.
-                    stats.final_residual = residual_into(a, b, x, &mut r);
+                    stats.final_residual = residual_into(a, b, x, r);
                     if stats.final_residual <= target {
                         stats.converged = true;
                         return Ok(stats);
                     }
                     continue 'restart;
                 }
-                precondition(precond, &r, &mut z, nullspace);
-                let rz_new = vo::dot(&r, &z);
+                precondition(precond, r, z, nullspace);
+                let rz_new = vo::dot(r, z);
                 let beta = rz_new / rz;
                 rz = rz_new;
-                vo::axpby(1.0, &z, beta, &mut p);
+                vo::axpby(1.0, z, beta, p);
             }
         }
     }
@@ -395,13 +395,13 @@ impl KrylovWorkspace {
             start_at_zero.fill(0.0);
         }
 
-        let r0 = residual_into(a, b, x, &mut v);
+        let r0 = residual_into(a, b, x, v);
         let mut stats = initial_stats(method, r0, target)?;
         if stats.converged {
             return Ok(stats);
         }
-        precondition(precond, &v, &mut z, nullspace);
-        let vz = vo::dot(&v, &z);
+        precondition(precond, v, z, nullspace);
+        let vz = vo::dot(v, z);
         if vz.is_nan() || vz <= 0.0 {
             let reason = if vz.is_finite() {
                 "preconditioner not positive definite"
@@ -426,10 +426,10 @@ impl KrylovWorkspace {
 
         while stats.iterations < control.max_iter {
             // q = A z_k, z_k = z'/γ.
-            a.apply_into(&z, &mut q);
+            a.apply_into(z, q);
             stats.iterations += 1;
             let inv_g = 1.0 / gamma;
-            let delta = vo::dot(&z, &q) * inv_g * inv_g;
+            let delta = vo::dot(z, q) * inv_g * inv_g;
             // v'_{k+1} = A z_k − δ v_k − γ_k v_{k−1}, written over q.
             let (cq, cv, cvp) = (inv_g, delta * inv_g, gamma / gamma_prev);
             q.par_chunks_mut(cl)
@@ -442,10 +442,10 @@ impl KrylovWorkspace {
             // Rotate: v_prev ← v, v ← v'_{k+1}, q ← (free).
             std::mem::swap(&mut v_prev, &mut v);
             std::mem::swap(&mut v, &mut q);
-            precondition(precond, &v, &mut z_next, nullspace);
-            let vz = vo::dot(&v, &z_next);
+            precondition(precond, v, z_next, nullspace);
+            let vz = vo::dot(v, z_next);
             if vz.is_nan() || vz < 0.0 {
-                stats.final_residual = residual_into(a, b, x, &mut q);
+                stats.final_residual = residual_into(a, b, x, q);
                 let reason = if vz.is_finite() {
                     "preconditioner not positive definite"
                 } else {
@@ -466,7 +466,7 @@ impl KrylovWorkspace {
             let alpha = -s * gamma_rot + c * delta;
             let rho = alpha.hypot(gamma_next);
             if rho.is_nan() || rho <= 0.0 {
-                stats.final_residual = residual_into(a, b, x, &mut q);
+                stats.final_residual = residual_into(a, b, x, q);
                 stats.converged = stats.final_residual <= target;
                 return if stats.converged {
                     Ok(stats)
@@ -501,7 +501,7 @@ impl KrylovWorkspace {
             gamma = gamma_next;
 
             if eta.abs() <= estimate_target || gamma_next == 0.0 {
-                stats.final_residual = residual_into(a, b, x, &mut q);
+                stats.final_residual = residual_into(a, b, x, q);
                 if stats.final_residual <= target {
                     stats.converged = true;
                     return Ok(stats);
@@ -518,7 +518,7 @@ impl KrylovWorkspace {
                 estimate_target = eta.abs() * 0.5 * target / stats.final_residual;
             }
         }
-        stats.final_residual = residual_into(a, b, x, &mut q);
+        stats.final_residual = residual_into(a, b, x, q);
         stats.converged = stats.final_residual <= target;
         if stats.converged {
             Ok(stats)
@@ -536,6 +536,7 @@ impl KrylovWorkspace {
     /// The residual estimate of right-preconditioned GMRES is the Euclidean residual
     /// norm itself; the true residual is recomputed at every restart and at the end.
     /// `precond` may vary between applications (e.g. an inner iterative solve).
+    #[allow(clippy::too_many_arguments)]
     pub fn fgmres<A, M>(
         &mut self,
         a: &A,

@@ -25,8 +25,8 @@
 use super::Check;
 use crate::mesh::{structured::box_mesh, BoxDomain, QuadraticMesh};
 use crate::physics::giesekus::{steady_shear_closed_form, Giesekus};
-use crate::tensor::{mat_mul, sym_to_mat, Mat3, Sym3};
 use crate::sim::{Liquid, Parameters, Simulation, SimulationError};
+use crate::tensor::{mat_mul, sym_to_mat, Mat3, Sym3};
 
 /// The (α, Wi) grid of the steady-shear checks.
 pub const STEADY_CASES: [(f64, f64); 9] = [
