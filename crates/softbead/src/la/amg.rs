@@ -1320,7 +1320,7 @@ fn dense_inverse(a: &CsrMatrix) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::la::krylov::{cg, SolverControl};
+    use crate::la::krylov::{KrylovWorkspace, SolverControl};
     use crate::la::test_problems::{laplace_7pt, sphere_jump, KuhnGrid};
     use crate::la::vec_ops as vo;
 
@@ -1334,7 +1334,9 @@ mod tests {
             abs_tol: 0.0,
             max_iter: 500,
         };
-        let st = cg(a, amg, &b, &mut x, &control, None).expect("AMG-PCG converges");
+        let st = KrylovWorkspace::new()
+            .cg(a, amg, &b, &mut x, &control, None)
+            .expect("AMG-PCG converges");
         st.iterations
     }
 
@@ -1741,7 +1743,9 @@ mod tests {
             rel_tol: 1e-8,
             ..Default::default()
         };
-        let st = cg(&a, &amg, &b, &mut x, &control, Some(&remove_mean)).unwrap();
+        let st = KrylovWorkspace::new()
+            .cg(&a, &amg, &b, &mut x, &control, Some(&remove_mean))
+            .unwrap();
         assert!(st.iterations <= 20, "{}", st.iterations);
     }
 }

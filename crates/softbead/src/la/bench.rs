@@ -27,7 +27,7 @@
 //! time is the steadier number.
 
 use super::amg::{Amg, AmgParams};
-use super::krylov::{cg, minres, SolverControl};
+use super::krylov::{KrylovWorkspace, SolverControl};
 use super::ops::{BlockDiagonal, ChebyshevJacobi};
 use super::test_problems::{laplace_7pt, sphere_jump, KuhnGrid};
 use super::vec_ops as vo;
@@ -156,18 +156,19 @@ fn laplace_1m() {
     vo::fill_pseudo_random(&mut b, 1);
     let mut x = vec![0.0; a.nrows()];
     let t = Instant::now();
-    let st = cg(
-        &a,
-        &amg,
-        &b,
-        &mut x,
-        &SolverControl {
-            rel_tol: 1e-8,
-            ..Default::default()
-        },
-        None,
-    )
-    .unwrap();
+    let st = KrylovWorkspace::new()
+        .cg(
+            &a,
+            &amg,
+            &b,
+            &mut x,
+            &SolverControl {
+                rel_tol: 1e-8,
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap();
     let ts = t.elapsed().as_secs_f64();
     println!(
         "CG+AMG: {} iterations, {ts:.2} s ({:.1} ms/iteration), ‖r‖/‖b‖ = {:.2e}, peak RSS {:.0} MB",
@@ -350,7 +351,7 @@ fn stokes() {
             abs_tol: 0.0,
             max_iter: 3000,
         };
-        let st = cg(&a_block, velocity_op, &rhs[..nu], &mut xv, &c, None);
+        let st = KrylovWorkspace::new().cg(&a_block, velocity_op, &rhs[..nu], &mut xv, &c, None);
         println!("velocity block CG: {:?}", st.map(|s| s.iterations));
     }
     let remove_mean_pressure = |v: &mut [f64]| {
@@ -367,7 +368,7 @@ fn stokes() {
     let t = Instant::now();
     let cpu1 = cpu_seconds();
     let (tk, tp) = (Timed::new(&k), Timed::new(&precond));
-    let st = minres(
+    let st = KrylovWorkspace::new().minres(
         &tk,
         &tp,
         &rhs,

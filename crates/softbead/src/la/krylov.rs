@@ -1,16 +1,19 @@
 //! Preconditioned Krylov methods: CG, MINRES and flexible GMRES(m).
 //!
-//! All three solve `A x = b` from the initial guess in `x` with a preconditioner
+//! All three are methods of the [`KrylovWorkspace`] that holds their work vectors,
+//! and solve `A x = b` from the initial guess in `x` with a preconditioner
 //! `M ≈ A⁻¹` given as a [`LinearOperator`]:
 //!
-//! - [`cg`]: conjugate gradients for symmetric positive (semi)definite `A` and SPD `M`.
-//! - [`minres`]: MINRES (Paige & Saunders 1975) for symmetric indefinite `A`, e.g. the
-//!   Stokes saddle point `[A Bᵀ; B 0]`, with an SPD `M`, e.g. `diag(Â⁻¹, M̂_p⁻¹)`
-//!   (Elman, Silvester & Wathen, *Finite Elements and Fast Iterative Solvers*, ch. 4).
-//!   MINRES minimises the residual in the `M`-norm, `‖b − A x‖_M`; the recurrence
-//!   gives that norm for free.
-//! - [`fgmres`]: right-preconditioned flexible GMRES(m) (Saad 1993) for nonsymmetric
-//!   `A`, or a preconditioner that changes between iterations.
+//! - [`KrylovWorkspace::cg`]: conjugate gradients for symmetric positive
+//!   (semi)definite `A` and SPD `M`.
+//! - [`KrylovWorkspace::minres`]: MINRES (Paige & Saunders 1975) for symmetric
+//!   indefinite `A`, e.g. the Stokes saddle point `[A Bᵀ; B 0]`, with an SPD `M`,
+//!   e.g. `diag(Â⁻¹, M̂_p⁻¹)` (Elman, Silvester & Wathen, *Finite Elements and Fast
+//!   Iterative Solvers*, ch. 4). MINRES minimises the residual in the `M`-norm,
+//!   `‖b − A x‖_M`; the recurrence gives that norm for free.
+//! - [`KrylovWorkspace::fgmres`]: right-preconditioned flexible GMRES(m) (Saad
+//!   1993) for nonsymmetric `A`, or a preconditioner that changes between
+//!   iterations.
 //!
 //! **Convergence** is judged on the true Euclidean residual:
 //! `‖b − A x‖ ≤ max(rel_tol ‖b‖, abs_tol)`. The cheap recurrence estimate decides
@@ -210,8 +213,8 @@ fn initial_stats(method: KrylovMethod, r0: f64, target: f64) -> Result<SolveStat
 /// [`KrylovWorkspace::fgmres`], made once (by the owner of a solver, per mesh) and
 /// lent to every solve, so that a solve allocates nothing. It grows to what the
 /// largest solve so far needed and keeps that; the contents between solves are
-/// of no meaning. The free functions [`cg`], [`minres`] and [`fgmres`] make a
-/// fresh one per call, for one-off solves.
+/// of no meaning. A one-off solve may use a fresh one:
+/// `KrylovWorkspace::new().cg(…)`.
 #[derive(Debug, Default)]
 pub struct KrylovWorkspace {
     vectors: Vec<Vec<f64>>,
@@ -665,55 +668,6 @@ impl KrylovWorkspace {
     }
 }
 
-/// [`KrylovWorkspace::cg`] with a workspace of its own.
-pub fn cg<A, M>(
-    a: &A,
-    precond: &M,
-    b: &[f64],
-    x: &mut [f64],
-    control: &SolverControl,
-    nullspace: Option<NullSpace>,
-) -> Result<SolveStats, SolveError>
-where
-    A: LinearOperator + ?Sized,
-    M: LinearOperator + ?Sized,
-{
-    KrylovWorkspace::new().cg(a, precond, b, x, control, nullspace)
-}
-
-/// [`KrylovWorkspace::minres`] with a workspace of its own.
-pub fn minres<A, M>(
-    a: &A,
-    precond: &M,
-    b: &[f64],
-    x: &mut [f64],
-    control: &SolverControl,
-    nullspace: Option<NullSpace>,
-) -> Result<SolveStats, SolveError>
-where
-    A: LinearOperator + ?Sized,
-    M: LinearOperator + ?Sized,
-{
-    KrylovWorkspace::new().minres(a, precond, b, x, control, nullspace)
-}
-
-/// [`KrylovWorkspace::fgmres`] with a workspace of its own.
-pub fn fgmres<A, M>(
-    a: &A,
-    precond: &M,
-    b: &[f64],
-    x: &mut [f64],
-    control: &SolverControl,
-    restart: usize,
-    nullspace: Option<NullSpace>,
-) -> Result<SolveStats, SolveError>
-where
-    A: LinearOperator + ?Sized,
-    M: LinearOperator + ?Sized,
-{
-    KrylovWorkspace::new().fgmres(a, precond, b, x, control, restart, nullspace)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -794,12 +748,16 @@ mod tests {
             ..Default::default()
         };
         let mut x = vec![0.0; n];
-        let st = cg(&a, &Identity::new(n), &b, &mut x, &control, None).unwrap();
+        let st = KrylovWorkspace::new()
+            .cg(&a, &Identity::new(n), &b, &mut x, &control, None)
+            .unwrap();
         assert!(st.converged && st.final_residual <= 1e-12 * vo::norm(&b));
         assert!(max_diff(&x, &exact) < 1e-8 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
         // Jacobi removes the bad scaling: fewer iterations, same answer.
         let mut xj = vec![0.0; n];
-        let sj = cg(&a, &Jacobi::new(&a), &b, &mut xj, &control, None).unwrap();
+        let sj = KrylovWorkspace::new()
+            .cg(&a, &Jacobi::new(&a), &b, &mut xj, &control, None)
+            .unwrap();
         assert!(
             sj.iterations <= st.iterations,
             "{} > {}",
@@ -808,7 +766,9 @@ mod tests {
         );
         assert!(max_diff(&xj, &exact) < 1e-8 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
         // A converged initial guess costs no iterations.
-        let s0 = cg(&a, &Jacobi::new(&a), &b, &mut xj, &control, None).unwrap();
+        let s0 = KrylovWorkspace::new()
+            .cg(&a, &Jacobi::new(&a), &b, &mut xj, &control, None)
+            .unwrap();
         assert_eq!(s0.iterations, 0);
     }
 
@@ -823,7 +783,9 @@ mod tests {
             abs_tol: 0.0,
             max_iter: 5,
         };
-        let err = cg(&a, &Identity::new(n), &b, &mut x, &control, None).unwrap_err();
+        let err = KrylovWorkspace::new()
+            .cg(&a, &Identity::new(n), &b, &mut x, &control, None)
+            .unwrap_err();
         match &err {
             SolveError::NotConverged { stats, target, .. } => {
                 assert_eq!(stats.iterations, 5);
@@ -850,15 +812,16 @@ mod tests {
         );
         let b = vec![1.0; n];
         let mut x = vec![0.0; n];
-        let err = cg(
-            &a,
-            &Identity::new(n),
-            &b,
-            &mut x,
-            &SolverControl::default(),
-            None,
-        )
-        .unwrap_err();
+        let err = KrylovWorkspace::new()
+            .cg(
+                &a,
+                &Identity::new(n),
+                &b,
+                &mut x,
+                &SolverControl::default(),
+                None,
+            )
+            .unwrap_err();
         assert!(
             matches!(
                 err,
@@ -927,7 +890,9 @@ mod tests {
             ..Default::default()
         };
         let mut x = vec![0.0; n];
-        let st = minres(&k, &p, &b, &mut x, &control, None).unwrap();
+        let st = KrylovWorkspace::new()
+            .minres(&k, &p, &b, &mut x, &control, None)
+            .unwrap();
         assert!(st.iterations <= 6, "{} iterations", st.iterations);
         assert!(max_diff(&x, &exact) < 1e-7 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
         // Cheap preconditioner diag(Jacobi(A), I): more iterations, same answer.
@@ -935,12 +900,16 @@ mod tests {
         let ip = Identity::new(np);
         let p2 = BlockDiagonal::new(vec![&ja, &ip]);
         let mut x2 = vec![0.0; n];
-        let st2 = minres(&k, &p2, &b, &mut x2, &control, None).unwrap();
+        let st2 = KrylovWorkspace::new()
+            .minres(&k, &p2, &b, &mut x2, &control, None)
+            .unwrap();
         assert!(st2.final_residual <= 1e-10 * vo::norm(&b));
         assert!(max_diff(&x2, &exact) < 1e-6 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
         // Unpreconditioned as well.
         let mut x3 = vec![0.0; n];
-        minres(&k, &Identity::new(n), &b, &mut x3, &control, None).unwrap();
+        KrylovWorkspace::new()
+            .minres(&k, &Identity::new(n), &b, &mut x3, &control, None)
+            .unwrap();
         assert!(max_diff(&x3, &exact) < 1e-6 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
     }
 
@@ -971,10 +940,14 @@ mod tests {
             ..Default::default()
         };
         let mut x = vec![0.0; n];
-        minres(&a, &Identity::new(n), &b, &mut x, &control, None).unwrap();
+        KrylovWorkspace::new()
+            .minres(&a, &Identity::new(n), &b, &mut x, &control, None)
+            .unwrap();
         assert!(max_diff(&x, &exact) < 1e-8);
         let mut y = vec![0.0; n];
-        let st = fgmres(&a, &Identity::new(n), &b, &mut y, &control, n, None).unwrap();
+        let st = KrylovWorkspace::new()
+            .fgmres(&a, &Identity::new(n), &b, &mut y, &control, n, None)
+            .unwrap();
         assert!(st.converged);
         assert!(max_diff(&y, &exact) < 1e-8);
     }
@@ -1003,7 +976,9 @@ mod tests {
             ..Default::default()
         };
         let mut x = vec![0.0; n];
-        let st = fgmres(&a, &Jacobi::new(&a), &b, &mut x, &control, 20, None).unwrap();
+        let st = KrylovWorkspace::new()
+            .fgmres(&a, &Jacobi::new(&a), &b, &mut x, &control, 20, None)
+            .unwrap();
         assert!(st.final_residual <= 1e-10 * vo::norm(&b));
         assert!(max_diff(&x, &exact) < 1e-6 * exact.iter().map(|v| v.abs()).fold(0.0, f64::max));
     }
@@ -1039,7 +1014,7 @@ mod tests {
         for method in 0..3 {
             let mut x = vec![0.0; n];
             let st = match method {
-                0 => cg(
+                0 => KrylovWorkspace::new().cg(
                     &a,
                     &Jacobi::new(&a),
                     &b,
@@ -1047,7 +1022,7 @@ mod tests {
                     &control,
                     Some(&remove_mean),
                 ),
-                1 => minres(
+                1 => KrylovWorkspace::new().minres(
                     &a,
                     &Jacobi::new(&a),
                     &b,
@@ -1055,7 +1030,7 @@ mod tests {
                     &control,
                     Some(&remove_mean),
                 ),
-                _ => fgmres(
+                _ => KrylovWorkspace::new().fgmres(
                     &a,
                     &Jacobi::new(&a),
                     &b,
@@ -1103,15 +1078,16 @@ mod tests {
             rel_tol: 1e-8,
             ..Default::default()
         };
-        let st = minres(
-            &k,
-            &precond,
-            &rhs,
-            &mut x,
-            &control,
-            Some(&remove_mean_pressure),
-        )
-        .unwrap();
+        let st = KrylovWorkspace::new()
+            .minres(
+                &k,
+                &precond,
+                &rhs,
+                &mut x,
+                &control,
+                Some(&remove_mean_pressure),
+            )
+            .unwrap();
         println!("Stokes 8³: {} MINRES iterations", st.iterations);
         // Measured 103; the count stays near 110 up to 1.4M unknowns (la::bench).
         assert!(st.iterations <= 120, "{}", st.iterations);

@@ -20,7 +20,7 @@ mod test_problems;
 mod vec_ops;
 
 pub use amg::{Amg, AmgParams, NearNullSpace};
-pub use krylov::{SolveError, SolveStats, SolverControl};
+pub use krylov::{KrylovWorkspace, SolveError, SolveStats, SolverControl};
 
 /// Anything that maps a vector to a vector: matrices, preconditioners, solvers.
 pub trait LinearOperator: Sync {
