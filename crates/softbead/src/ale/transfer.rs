@@ -46,7 +46,7 @@ use crate::fem::element::{
 use crate::fem::subdomain::SubdomainSpace;
 use crate::mesh::bins::BinGrid;
 use crate::mesh::{sub, BoxDomain, Point, QuadraticMesh, Subdomain, TET_EDGES};
-use crate::tensor::invert3;
+use crate::tensor::{invert3, mat_vec};
 use rayon::prelude::*;
 
 /// How a P1 field is evaluated inside an old cell.
@@ -324,7 +324,7 @@ impl<'m> CellLocator<'m> {
     /// The reference point of `p` in cell `c` (`None` if the map cannot be inverted
     /// there, or the point is far outside).
     fn reference_point(&self, c: usize, data: &CellData, p: Point) -> Option<[f64; 3]> {
-        let guess = data.affine.map(|(x0, inv)| apply(&inv, sub(p, x0)));
+        let guess = data.affine.map(|(x0, inv)| mat_vec(&inv, sub(p, x0)));
         if !data.curved {
             return guess;
         }
@@ -383,11 +383,6 @@ fn cell_data(mesh: &QuadraticMesh, c: usize, tolerance: f64) -> CellData {
     }
 }
 
-#[inline]
-fn apply(m: &[[f64; 3]; 3], v: Point) -> [f64; 3] {
-    [0, 1, 2].map(|a| m[a][0] * v[0] + m[a][1] * v[1] + m[a][2] * v[2])
-}
-
 /// Newton's method for `x(ξ) = p` on a P2 cell; `None` if the Jacobian degenerates
 /// or the iteration does not converge.
 fn newton(nodes: &[Point; P2_NODES], p: Point, mut xi: [f64; 3]) -> Option<[f64; 3]> {
@@ -398,7 +393,7 @@ fn newton(nodes: &[Point; P2_NODES], p: Point, mut xi: [f64; 3]) -> Option<[f64;
         if !(map.det_j.is_finite() && map.det_j > 0.0) {
             return None;
         }
-        let step = apply(&map.inv_j, r);
+        let step = mat_vec(&map.inv_j, r);
         for a in 0..3 {
             xi[a] -= step[a];
         }
@@ -442,7 +437,7 @@ fn affine_barycentric(x: [Point; 4], p: Point) -> Option<[f64; 4]> {
     if !(det.is_finite() && det > 0.0) {
         return None;
     }
-    Some(barycentric(apply(&inv, sub(p, x[0]))))
+    Some(barycentric(mat_vec(&inv, sub(p, x[0]))))
 }
 
 /// Statistics of the location of the new nodes.

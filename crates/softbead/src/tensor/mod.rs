@@ -51,6 +51,12 @@ pub fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
     c
 }
 
+/// `m v`.
+#[inline]
+pub fn mat_vec(m: &Mat3, v: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|a| m[a][0] * v[0] + m[a][1] * v[1] + m[a][2] * v[2])
+}
+
 /// `aᵀ`.
 #[inline]
 pub fn transpose(a: &Mat3) -> Mat3 {
