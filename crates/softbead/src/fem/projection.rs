@@ -6,11 +6,11 @@
 //! subdomain, while `∇u` of a P2 velocity jumps across cell faces). The
 //! consistent mass matrix is factorised once per geometry.
 
-use super::assembly::SharedSink;
+use super::assembly::{assemble, ElementBlock, SharedTarget};
 use super::element::{map_point, MapAtPoint, Tabulation, P2_NODES};
 use super::quadrature::Quadrature;
 use super::subdomain::SubdomainSpace;
-use crate::la::direct::{DirectError, SymmetricDirectSolver};
+use crate::la::direct::{DirectError, DirectWorkspace, SymmetricDirectSolver};
 use crate::la::CsrMatrix;
 use crate::mesh::{Point, QuadraticMesh};
 
@@ -30,6 +30,8 @@ pub struct PointData<'a> {
 pub struct Projector {
     mass: CsrMatrix,
     solver: SymmetricDirectSolver,
+    /// The solves' scratch.
+    workspace: DirectWorkspace,
     affine: Tabulation,
     curved: Tabulation,
 }
@@ -42,6 +44,7 @@ impl Projector {
         Ok(Projector {
             mass: CsrMatrix::zeros(space.pattern.clone()),
             solver,
+            workspace: DirectWorkspace::new(),
             affine: Tabulation::new(Quadrature::tetrahedron(2)),
             curved: Tabulation::new(Quadrature::tetrahedron(5)),
         })
@@ -55,31 +58,25 @@ impl Projector {
     ) -> Result<(), DirectError> {
         self.mass.fill_zero();
         {
-            let sink = SharedSink::new(Some(&mut self.mass), None);
-            space.colouring.for_each(|k| {
+            let target = SharedTarget::new(Some(&mut self.mass), None);
+            let (affine, curved) = (&self.affine, &self.curved);
+            let kernel = |k: usize, local: &mut ElementBlock<4, 0>| {
                 let c = space.cells[k] as usize;
                 let x = mesh.cell_geometry(c);
-                let tab = if mesh.is_affine(c) {
-                    &self.affine
-                } else {
-                    &self.curved
-                };
-                let d = space.dofmap.cell(k);
-                let mut local = [[0.0; 4]; 4];
+                let tab = if mesh.is_affine(c) { affine } else { curved };
+                local.dofs.copy_from_slice(space.dofmap.cell(k));
                 for q in 0..tab.len() {
                     let w = tab.rule.weights[q] * MapAtPoint::new(&x, &tab.p2_grad[q]).det_j;
                     let psi = &tab.p1[q];
                     for i in 0..4 {
                         for j in 0..4 {
-                            local[i][j] += w * psi[i] * psi[j];
+                            local.matrix[i][j] += w * psi[i] * psi[j];
                         }
                     }
                 }
-                for i in 0..4 {
-                    for j in 0..4 {
-                        sink.add_matrix(d[i] as usize, d[j], local[i][j]);
-                    }
-                }
+            };
+            assemble(&space.colouring, Default::default, kernel, |_, local| {
+                local.scatter_matrix(&target)
             });
         }
         self.solver.tolerance = 1e-13;
@@ -89,7 +86,7 @@ impl Projector {
     /// Projects the `N`-component integrand `f` (called at every quadrature point
     /// of every subdomain cell); returns `N` values per dof.
     pub fn project<const N: usize>(
-        &self,
+        &mut self,
         space: &SubdomainSpace,
         mesh: &QuadraticMesh,
         f: impl Fn(&PointData<'_>) -> [f64; N] + Sync,
@@ -97,14 +94,13 @@ impl Projector {
         let n = space.num_dofs();
         let mut rhs = vec![0.0; N * n]; // component-major
         {
-            let sink = SharedSink::new(None, Some(&mut rhs));
-            space.colouring.for_each(|k| {
+            let target = SharedTarget::new(None, Some(&mut rhs));
+            let tab = &self.curved;
+            let kernel = |k: usize, local: &mut ElementBlock<4, N>| {
                 let c = space.cells[k] as usize;
                 let x = mesh.cell_geometry(c);
-                let tab = &self.curved;
-                let d = space.dofmap.cell(k);
+                local.dofs.copy_from_slice(space.dofmap.cell(k));
                 let mut grads = [[0.0; 3]; P2_NODES];
-                let mut local = [[0.0; N]; 4];
                 for q in 0..tab.len() {
                     let map = MapAtPoint::new(&x, &tab.p2_grad[q]);
                     for (g, rg) in grads.iter_mut().zip(&tab.p2_grad[q]) {
@@ -120,22 +116,24 @@ impl Projector {
                     let v = f(&data);
                     for i in 0..4 {
                         for m in 0..N {
-                            local[i][m] += w * tab.p1[q][i] * v[m];
+                            local.vector[i][m] += w * tab.p1[q][i] * v[m];
                         }
                     }
                 }
-                for i in 0..4 {
-                    for m in 0..N {
-                        sink.add_vector(m * n + d[i] as usize, local[i][m]);
-                    }
-                }
+            };
+            assemble(&space.colouring, Default::default, kernel, |_, local| {
+                local.scatter_vector(&target, n)
             });
         }
         let mut out = vec![[0.0; N]; n];
         let mut x = vec![0.0; n];
         for m in 0..N {
-            self.solver
-                .solve_into(&self.mass, &rhs[m * n..(m + 1) * n], &mut x)?;
+            self.solver.solve_into(
+                &self.mass,
+                &rhs[m * n..(m + 1) * n],
+                &mut x,
+                &mut self.workspace,
+            )?;
             for (o, v) in out.iter_mut().zip(&x) {
                 o[m] = *v;
             }
