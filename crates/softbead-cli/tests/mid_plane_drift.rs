@@ -5,8 +5,9 @@
 //! unsymmetric mesh; on the point-symmetric initial mesh it must stay within
 //! 1e-5 H per strain unit between strain 6 and 12 (recorded: 3.0e-10). The UCM
 //! variant, which broke down at strain 2.4 before the liquid's DEVSS-G viscosity,
-//! must run to strain 12 as well, on the mid-plane up to its first remesh (at
-//! strain 7; a remesh does not keep the symmetry). About 2 minutes on 2 cores.
+//! must run to strain 12 as well, and stay on the mid-plane through its two
+//! remeshes (at strain 6.2 and 9.8), which keep the mesh point-symmetric
+//! (recorded: 2.5e-9 H per strain unit). About 3 minutes on 2 cores.
 
 mod run_support;
 
@@ -61,9 +62,9 @@ fn height_at(rows: &[(f64, f64, u64)], strain: f64) -> f64 {
 }
 
 /// The bounds on one run of the reproducer (`extra` settings on top): to strain
-/// 12; within 1e-5 H per strain unit of the mid-plane up to the first remesh,
-/// which does not keep the mesh's symmetry; no remesh at all if `whole`.
-fn check_stays(name: &str, extra: &[&str], whole: bool) {
+/// 12 with `remeshes` remeshes, within 1e-5 H per strain unit of the mid-plane
+/// between strain 6 and 12, and `|y_c/H| ≤ 1e-5·strain` throughout.
+fn check_stays(name: &str, extra: &[&str], remeshes: u64) {
     let dir = scratch(&format!("mid-plane-drift-{name}"));
     let rows = trajectory(&dir, name, extra);
     let last = rows.last().unwrap();
@@ -72,12 +73,10 @@ fn check_stays(name: &str, extra: &[&str], whole: bool) {
         "{name}: ended at strain {}",
         last.0
     );
-    assert!(!whole || last.2 == 0, "{name}: {} remeshes", last.2);
-    if whole {
-        let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
-        assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
-    }
-    for (strain, y, _) in rows.iter().take_while(|r| r.2 == 0) {
+    assert_eq!(last.2, remeshes, "{name}: remeshes");
+    let speed = (height_at(&rows, 12.0) - height_at(&rows, 6.0)) / 6.0;
+    assert!(speed.abs() <= 1e-5, "{name}: {speed:e} H per strain unit");
+    for (strain, y, _) in &rows {
         assert!(
             y.abs() <= 1e-5 * strain.max(1.0),
             "{name}: y_c/H {y:e} at {strain}"
@@ -88,14 +87,10 @@ fn check_stays(name: &str, extra: &[&str], whole: bool) {
 
 #[test]
 fn the_reproducer_stays_on_the_mid_plane() {
-    check_stays("oldroyd-b", &[], true);
+    check_stays("oldroyd-b", &[], 0);
 }
 
 #[test]
-fn its_ucm_variant_runs_to_strain_12_on_the_mid_plane() {
-    check_stays(
-        "ucm",
-        &["matrix.model=ucm", "matrix.solvent_fraction=0"],
-        false,
-    );
+fn its_ucm_variant_stays_on_the_mid_plane_through_two_remeshes() {
+    check_stays("ucm", &["matrix.model=ucm", "matrix.solvent_fraction=0"], 2);
 }

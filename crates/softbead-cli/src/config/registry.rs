@@ -489,7 +489,7 @@ pub const KEYS: &[KeySpec] = &[
         kind: Kind::Bool,
         default: DefaultValue::Bool(true),
         unit: "-",
-        meaning: "a particle that starts on the mid-plane (particle.initial_y = 0) gets an initial mesh that is point-symmetric about its centre, so it cannot drift off the mid-plane (ignored off the mid-plane; a remesh does not keep the symmetry)",
+        meaning: "a particle that starts on the mid-plane (particle.initial_y = 0) gets an initial mesh that is point-symmetric about its centre, so it cannot drift off the mid-plane (ignored off the mid-plane; a remesh keeps the symmetry)",
         relations: &[],
     },
     KeySpec {

@@ -30,7 +30,11 @@ pub const REMESH_ATTEMPTS: [(VolumeAlgorithm, f64, f64); 5] = [
 ];
 
 /// The particle size factors of the point-symmetric remesh's attempts.
-const SYMMETRIC_SIZE_FACTORS: [f64; 3] = [1.0, 0.9, 1.1];
+pub const SYMMETRIC_SIZE_FACTORS: [f64; 3] = [1.0, 0.9, 1.1];
+
+/// The lowest `det J` ratio a fresh point-symmetric mesh is kept at (rather than
+/// an unsymmetric one that starts better).
+pub const SYMMETRIC_MIN_DET_J: f64 = 0.05;
 
 /// At a remesh, new particle vertices may lie this fraction of the particle mesh
 /// size outside the old particle and still take the closest old value (the
@@ -138,12 +142,8 @@ impl Simulation {
         let good_det_j = self.params.remesh_quality;
         let mut best: Option<(f64, Remeshed)> = None;
         if self.params.point_symmetric_mesh {
-            if let Some(r) = self.point_symmetric_attempt() {
-                let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
-                if det_j >= good_det_j {
-                    return Ok((det_j, r));
-                }
-                best = Some((det_j, r));
+            if let Some(best_symmetric) = self.point_symmetric_attempts(good_det_j) {
+                return Ok(best_symmetric);
             }
         }
         let mut last_error = None;
@@ -184,9 +184,13 @@ impl Simulation {
     }
 
     /// A remesh that keeps the point symmetry of a mid-plane particle's mesh
-    /// ([`crate::ale::remesh::remesh_point_symmetric`]), if the mesh has it and
-    /// the attempt succeeds; a failure is logged.
-    fn point_symmetric_attempt(&self) -> Option<Remeshed> {
+    /// ([`crate::ale::remesh::remesh_point_symmetric`]), if the mesh has it: the
+    /// first of [`SYMMETRIC_SIZE_FACTORS`] whose curved cells start at a `det J`
+    /// ratio of `good_det_j`, else the best of them if it starts at
+    /// [`SYMMETRIC_MIN_DET_J`] (kept rather than an unsymmetric mesh that starts
+    /// better). With its `det J` ratio; `None`, logged, if none does.
+    fn point_symmetric_attempts(&self, good_det_j: f64) -> Option<(f64, Remeshed)> {
+        let mut best: Option<(f64, Remeshed)> = None;
         let mut last_error = None;
         for size_factor in SYMMETRIC_SIZE_FACTORS {
             let mut sizes = self.params.mesh;
@@ -197,18 +201,32 @@ impl Simulation {
                 &sizes,
                 self.params.min_quality,
             ) {
-                Ok(remeshed) => return remeshed,
-                Err(e) => last_error = Some(e),
+                Ok(None) => return None,
+                Ok(Some(r)) => {
+                    let det_j = crate::ale::remesh::mesh_health(&r.mesh).min_relative_det_j;
+                    if det_j >= good_det_j {
+                        return Some((det_j, r));
+                    }
+                    if best.as_ref().is_none_or(|(b, _)| det_j > *b) {
+                        best = Some((det_j, r));
+                    }
+                }
+                Err(e) => last_error = Some(e.to_string()),
             }
         }
-        if let Some(e) = last_error {
-            log::warn!(
-                "remesh at step {}: the point-symmetric mesh failed ({e}); the new mesh is \
-                 not point-symmetric, so a mid-plane particle is no longer held there by \
-                 the symmetry",
-                self.state.step
-            );
+        match best {
+            Some((det_j, r)) if det_j >= SYMMETRIC_MIN_DET_J => return Some((det_j, r)),
+            Some((det_j, _)) => {
+                last_error = Some(format!("its curved cells start at det J ratio {det_j:.3}"))
+            }
+            None => {}
         }
+        log::warn!(
+            "remesh at step {}: the point-symmetric mesh failed ({}); the new mesh is not \
+             point-symmetric, so a mid-plane particle is no longer held there by the symmetry",
+            self.state.step,
+            last_error.unwrap_or_default()
+        );
         None
     }
 
