@@ -235,6 +235,22 @@ pub fn remesh_point_symmetric(
         .images(&curved.points, SYMMETRY_TOLERANCE * h)
         .is_err()
     {
+        // Nearly symmetric: a mid-plane particle whose symmetry has been lost.
+        if let Ok(image) = inversion.images(&curved.points, 1e-2 * h) {
+            let worst = image
+                .iter()
+                .enumerate()
+                .map(|(v, &w)| {
+                    let q = inversion.apply(curved.points[w as usize]);
+                    crate::mesh::norm(crate::mesh::sub(q, curved.points[v]))
+                })
+                .fold(0.0, f64::max);
+            log::warn!(
+                "the particle surface is point-symmetric only to {worst:.2e} (pairing \
+                 tolerance {:.1e}): remeshing without the symmetry",
+                SYMMETRY_TOLERANCE * h
+            );
+        }
         return Ok(None);
     }
     let asymmetric = |reason: String| RemeshError::Asymmetric { reason };
@@ -260,6 +276,7 @@ pub fn remesh_point_symmetric(
             health.min_radius_ratio, health.min_relative_det_j
         )));
     }
+    remeshed.vertex_images = Some(image);
     Ok(Some(remeshed))
 }
 
@@ -307,6 +324,7 @@ fn mesh_around(
         mesh,
         surface: surface_report,
         repair_volume_change,
+        vertex_images: None,
     })
 }
 
@@ -565,6 +583,9 @@ pub struct Remeshed {
     /// Relative change of the particle volume by the straightening of folded
     /// cells' surface edges, before the volume was restored (0 if none folded).
     pub repair_volume_change: f64,
+    /// The image of each vertex under the inversion, for a mesh made
+    /// point-symmetric ([`remesh_point_symmetric`]).
+    pub vertex_images: Option<Vec<u32>>,
 }
 
 /// Shifts the particle surface nodes of `mesh` (whose surface vertices come

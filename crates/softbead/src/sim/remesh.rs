@@ -12,6 +12,7 @@ use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
 use crate::mesh::mesher::MeshError;
 use crate::mesh::periodic::PeriodicMap;
 use crate::mesh::{QuadraticMesh, Subdomain};
+use crate::tensor::{Mat3, Sym3};
 use std::time::Instant;
 
 /// Fraction of a fresh mesh's smallest radius ratio below which it is rebuilt
@@ -113,6 +114,7 @@ impl Simulation {
         let t = Instant::now();
         let (fresh_det_j, remeshed) = self.fresh_mesh()?;
         let new_mesh = remeshed.mesh;
+        let vertex_images = remeshed.vertex_images;
         self.transfer_fields(&new_mesh)?;
         self.state.reference_vertices = new_mesh.linear.vertices.clone();
         self.state.fresh_relative_det_j = Some(fresh_det_j);
@@ -125,8 +127,53 @@ impl Simulation {
             &self.state.reference_vertices,
         )?;
         self.fields = None;
+        if let Some(image) = vertex_images {
+            self.symmetrize_fields(&image);
+        }
         self.times.remesh += t.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Makes the transferred fields exactly symmetric on a point-symmetric
+    /// mesh (`image`: each vertex's image): each dof and its image's take their
+    /// mean. The inversion's linear part is `−I`, so `B`, `Ψ` and the velocity
+    /// gradients are their own images. Interpolation alone leaves them
+    /// symmetric only to the accuracy of the point location (a point just outside
+    /// the old phase takes the nearest cell's value, and which cell is found
+    /// first depends on the numbering), enough to let a mid-plane particle drift
+    /// by 1e-7 H a strain unit.
+    fn symmetrize_fields(&mut self, image: &[u32]) {
+        let pairs = |space: &SubdomainSpace| -> Vec<(usize, usize)> {
+            (0..space.num_dofs())
+                .filter_map(|d| {
+                    let e = space.dof_of_vertex[image[space.vertex[d] as usize] as usize] as usize;
+                    (d < e && e != u32::MAX as usize).then_some((d, e))
+                })
+                .collect()
+        };
+        let particle = pairs(&self.data.particle);
+        if crate::ale::trace_remesh() {
+            let b = &self.state.left_cauchy_green;
+            let worst = particle
+                .iter()
+                .map(|&(d, e)| {
+                    (0..6)
+                        .map(|k| (b[d][k] - b[e][k]).abs())
+                        .fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max);
+            log::info!(
+                "remesh trace: {} particle dof pairs, largest difference of B {worst:.2e}",
+                particle.len()
+            );
+        }
+        mean_over_pairs(&mut self.state.left_cauchy_green, &particle, mean_sym);
+        mean_over_pairs(&mut self.state.velocity_gradient, &particle, mean_mat);
+        if let Some((space, _)) = &self.data.liquid {
+            let liquid = pairs(space);
+            mean_over_pairs(&mut self.state.matrix_log_conformation, &liquid, mean_sym);
+            mean_over_pairs(&mut self.state.matrix_velocity_gradient, &liquid, mean_mat);
+        }
     }
 
     /// A new mesh around the current particle surface, from the attempts of
@@ -311,6 +358,23 @@ impl Simulation {
         }
         Ok(())
     }
+}
+
+/// Each pair `(d, e)` of `values` takes `mean` of the two.
+fn mean_over_pairs<T: Copy>(values: &mut [T], pairs: &[(usize, usize)], mean: fn(T, T) -> T) {
+    for &(d, e) in pairs {
+        let m = mean(values[d], values[e]);
+        values[d] = m;
+        values[e] = m;
+    }
+}
+
+fn mean_sym(a: Sym3, b: Sym3) -> Sym3 {
+    std::array::from_fn(|k| 0.5 * (a[k] + b[k]))
+}
+
+fn mean_mat(a: Mat3, b: Mat3) -> Mat3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (a[i][j] + b[i][j])))
 }
 
 /// The error of a remesh attempt that the `mesher-failure` fault makes fail.
