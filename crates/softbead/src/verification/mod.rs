@@ -8,6 +8,7 @@
 pub mod discretisation;
 pub mod liquid;
 pub mod particle;
+pub mod roscoe;
 pub mod stokes;
 
 /// The outcome of one check.
@@ -87,6 +88,7 @@ pub fn groups() -> Vec<Group> {
         Group { name: "giesekus-steady", about: "steady simple shear of the Giesekus liquid (alpha 0.1/0.2/0.5 x Wi 0.1/1/5) against the closed form: eta, Psi1, Psi2 within 0.5%", run: liquid::steady_shear },
         Group { name: "giesekus-startup", about: "start-up of shear of the Giesekus liquid (alpha 0.2, Wi 1 and 3) against an accurate integration of the homogeneous ODEs: tau_xy and N1 within 1% at dt 0.04", run: liquid::giesekus_startup },
         Group { name: "ucm-startup", about: "start-up of shear of the UCM liquid against eta+ = eta_p (1 - exp(-t/lambda)) and its N1, within 1%", run: liquid::ucm_startup },
+        Group { name: "roscoe-theory", about: "Roscoe's steady state of the unbounded neo-Hookean sphere (theory, not a simulation): D/Ca -> 5/4 and (45 deg - theta)/Ca -> 3/4 rad at Ca 1e-3, volume kept; D at the sweep's Ca", run: roscoe::small_deformation_limit },
         Group { name: "mms-viscosity-jump", about: "manufactured Stokes solution with a viscosity jump across a conforming sphere: L2 rates", run: stokes::manufactured_viscosity_jump },
     ]
 }
