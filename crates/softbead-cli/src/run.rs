@@ -804,6 +804,7 @@ impl Session<'_> {
                 "x_c": r.centroid[0],
                 "z_c": r.centroid[2],
                 "volume": r.volume_ratio,
+                "max_det_b_error": r.max_det_b_error,
             })
         };
         let rows = run.rows();
@@ -839,6 +840,13 @@ impl Session<'_> {
             "setup_s_this_session": self.setup_s,
             "sessions": run.sessions(),
             "remeshes": sim.state.num_remeshes,
+            // The largest |det B − 1| over the particle and the run (NaN rows,
+            // from before it was recorded, are passed over).
+            "max_det_b_error": rows
+                .iter()
+                .map(|r| r.max_det_b_error)
+                .filter(|v| !v.is_nan())
+                .fold(0.0, f64::max),
             "dofs": sim.num_dofs(),
             "unknowns": sim.num_unknowns(),
             "cells": mesh.num_cells(),

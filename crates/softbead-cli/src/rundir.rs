@@ -180,7 +180,9 @@ impl Series {
 
     /// Cuts `DIR/series.csv` back to its header and the rows of steps up to
     /// `last_step` (those lines kept byte for byte), and opens it for
-    /// appending. Returns the kept rows.
+    /// appending. Returns the kept rows. A series written before the last
+    /// column, `max_det_b_error`, gets the current header and `NaN` (not
+    /// recorded) at the end of each kept row.
     pub fn truncate_and_open(
         dir: &Path,
         last_step: u64,
@@ -189,13 +191,19 @@ impl Series {
         let text = fs::read_to_string(&path).map_err(|e| io_error("read", &path, e))?;
         let mut lines = text.split_inclusive('\n');
         let header = lines.next().unwrap_or("");
-        if header.trim_end() != SERIES_COLUMNS.join(",") {
+        let before_det_b = SERIES_COLUMNS[..SERIES_COLUMNS.len() - 1].join(",");
+        let upgrade = header.trim_end() == before_det_b;
+        if header.trim_end() != SERIES_COLUMNS.join(",") && !upgrade {
             return Err(CliError::Input(format!(
                 "{}: unexpected header (not written by this version of softbead?)",
                 path.display()
             )));
         }
-        let mut kept = String::from(header);
+        let mut kept = if upgrade {
+            format!("{}\n", SERIES_COLUMNS.join(","))
+        } else {
+            String::from(header)
+        };
         for line in lines {
             // A row cut short by a kill has no line end: drop it.
             if !line.ends_with('\n') {
@@ -211,7 +219,12 @@ impl Series {
             if step > last_step {
                 break;
             }
-            kept.push_str(line);
+            if upgrade {
+                kept.push_str(line.trim_end());
+                kept.push_str(",NaN\n");
+            } else {
+                kept.push_str(line);
+            }
         }
         let table =
             read_csv(&kept).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))?;
@@ -490,6 +503,7 @@ mod tests {
             stokes_residual: 1.5e-11,
             remeshes: 0,
             min_eig_c: 0.5,
+            max_det_b_error: 2.5e-15,
         }
     }
 
@@ -513,6 +527,34 @@ mod tests {
         assert_eq!(fs::read_to_string(dir.join(SERIES_FILE)).unwrap(), full);
         // Fewer rows than the checkpoint's step is refused.
         assert!(Series::truncate_and_open(&dir, 9).is_err());
+        fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_series_written_before_max_det_b_error_resumes_with_nan_there() {
+        let dir = scratch("series-before-det-b");
+        let mut s = Series::create(&dir).unwrap();
+        for k in 1..=3 {
+            s.push(&row(k)).unwrap();
+        }
+        drop(s);
+        let full = fs::read_to_string(dir.join(SERIES_FILE)).unwrap();
+        let old: String = full
+            .lines()
+            .map(|l| format!("{}\n", &l[..l.rfind(',').unwrap()]))
+            .collect();
+        fs::write(dir.join(SERIES_FILE), &old).unwrap();
+        let (mut s, rows) = Series::truncate_and_open(&dir, 2).unwrap();
+        assert_eq!(rows.len(), 2);
+        assert!(rows[1].max_det_b_error.is_nan());
+        assert_eq!(rows[1].min_eig_c, row(2).min_eig_c);
+        s.push(&row(3)).unwrap();
+        drop(s);
+        let text = fs::read_to_string(dir.join(SERIES_FILE)).unwrap();
+        let table = read_csv(&text).unwrap();
+        assert_eq!(table.header, SERIES_COLUMNS);
+        assert_eq!(table.rows.len(), 3);
+        assert_eq!(table.rows[2][17], row(3).max_det_b_error);
         fs::remove_dir_all(dir).unwrap();
     }
 

@@ -8,7 +8,8 @@ use run_support::*;
 use std::path::Path;
 
 const COLUMNS: &str = "step,strain,D,theta_deg,L,B,W,x_c,y_c,z_c,volume,y_c_over_H,\
-                       min_eig_b,stokes_iterations,stokes_residual,remeshes,min_eig_c";
+                       min_eig_b,stokes_iterations,stokes_residual,remeshes,min_eig_c,\
+                       max_det_b_error";
 
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000)
@@ -56,6 +57,18 @@ fn a_tiny_run_writes_every_file() {
     assert_eq!(
         s["final"]["y_c_over_H"].as_f64().unwrap(),
         last[col("y_c_over_H")]
+    );
+    // det B = 1 (incompressible particle): the largest deviation over the run.
+    let det_b: Vec<f64> = rows
+        .iter()
+        .map(|r| r[col("max_det_b_error")].parse().unwrap())
+        .collect();
+    let worst = det_b.iter().copied().fold(0.0, f64::max);
+    assert!(worst < 1e-6, "max |det B - 1| = {worst:e}");
+    assert_eq!(s["max_det_b_error"].as_f64().unwrap(), worst);
+    assert_eq!(
+        s["final"]["max_det_b_error"].as_f64().unwrap(),
+        det_b[12]
     );
     assert_eq!(s["steady"], false);
     assert!(s["steady_values"].is_null());

@@ -87,6 +87,13 @@ pub fn cayley(a: &Mat3) -> Mat3 {
     mat_mul(&inv, &plus)
 }
 
+/// `det S` of a symmetric tensor.
+#[inline]
+pub fn sym_det(s: &Sym3) -> f64 {
+    let [xx, yy, zz, xy, xz, yz] = *s;
+    xx * (yy * zz - yz * yz) - xy * (xy * zz - yz * xz) + xz * (xy * yz - yy * xz)
+}
+
 /// Smallest eigenvalue of a symmetric tensor (for positive-definiteness checks).
 pub fn sym_min_eigenvalue(s: &Sym3) -> f64 {
     let e = symmetric_eigenvalues3(sym_to_mat(s));

@@ -364,6 +364,7 @@ impl Run {
             stokes_residual: report.stokes.relative_residual,
             remeshes: self.sim.state.num_remeshes,
             min_eig_c: report.min_eig_c,
+            max_det_b_error: report.max_det_b_error,
         }
     }
 

@@ -86,6 +86,7 @@ mod tests {
                     stokes_residual: 0.0,
                     remeshes: count,
                     min_eig_c: 1.0,
+                    max_det_b_error: 0.0,
                 }
             })
             .collect()

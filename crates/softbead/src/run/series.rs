@@ -4,8 +4,10 @@
 /// `volume` = V/V(0), `y_c_over_H` = y_c/H; `stokes_iterations` are the
 /// refinement steps (direct) or Krylov iterations of the step's Stokes solve;
 /// `remeshes` is the running count; `min_eig_c` the smallest eigenvalue of
-/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid).
-pub const SERIES_COLUMNS: [&str; 17] = [
+/// the liquid's conformation `C` over the matrix (1 for a Newtonian liquid);
+/// `max_det_b_error` the largest `|det B − 1|` over the particle (appended last:
+/// the order of the earlier columns is a contract).
+pub const SERIES_COLUMNS: [&str; 18] = [
     "step",
     "strain",
     "D",
@@ -23,6 +25,7 @@ pub const SERIES_COLUMNS: [&str; 17] = [
     "stokes_residual",
     "remeshes",
     "min_eig_c",
+    "max_det_b_error",
 ];
 
 /// One row of `series.csv`, as the run keeps it in memory (for the steady
@@ -45,11 +48,13 @@ pub struct SeriesRow {
     pub remeshes: u64,
     /// Smallest eigenvalue of the liquid's conformation C (1 for a Newtonian liquid).
     pub min_eig_c: f64,
+    /// Largest `|det B − 1|` over the particle after the step (and its remesh).
+    pub max_det_b_error: f64,
 }
 
 impl SeriesRow {
     /// The values in [`SERIES_COLUMNS`] order.
-    pub fn values(&self) -> [f64; 17] {
+    pub fn values(&self) -> [f64; 18] {
         [
             self.step as f64,
             self.strain,
@@ -68,9 +73,12 @@ impl SeriesRow {
             self.stokes_residual,
             self.remeshes as f64,
             self.min_eig_c,
+            self.max_det_b_error,
         ]
     }
 
+    /// The row of [`Self::values`]; a row of the 17 columns written before
+    /// `max_det_b_error` gets NaN there (not recorded).
     pub fn from_values(v: &[f64]) -> Self {
         SeriesRow {
             step: v[0] as u64,
@@ -88,6 +96,7 @@ impl SeriesRow {
             stokes_residual: v[14],
             remeshes: v[15] as u64,
             min_eig_c: v[16],
+            max_det_b_error: v.get(17).copied().unwrap_or(f64::NAN),
         }
     }
 }

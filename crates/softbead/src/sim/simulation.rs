@@ -105,6 +105,9 @@ pub struct StepReport {
     /// Smallest eigenvalue of the liquid's conformation `C = e^Ψ` over the
     /// matrix (1 for a Newtonian liquid, whose `C` is `I`).
     pub min_eig_c: f64,
+    /// Largest `|det B − 1|` over the particle's dofs after the step and its
+    /// remesh, if any ([`Simulation::max_det_b_error`]).
+    pub max_det_b_error: f64,
     /// Whether the mesh was rebuilt after this step.
     pub remeshed: bool,
 }

@@ -22,7 +22,7 @@ use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::log_conformation_step;
 use crate::physics::particle::{upper_convected_stretch, NeoHookean};
 use crate::physics::spectral::{sym_exp, sym_log};
-use crate::physics::tensor::{sym_min_eigenvalue, Mat3, Sym3};
+use crate::physics::tensor::{sym_det, sym_min_eigenvalue, Mat3, Sym3};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -144,6 +144,7 @@ impl Simulation {
             stokes,
             min_eig_b,
             min_eig_c,
+            max_det_b_error: self.max_det_b_error(),
             remeshed,
         })
     }
@@ -404,6 +405,16 @@ impl Simulation {
         };
         self.times.transport += t.elapsed().as_secs_f64();
         Ok((new_b, new_psi))
+    }
+
+    /// The largest `|det B − 1|` over the particle's dofs: the particle is
+    /// incompressible, `det B = 1` exactly (THEORY.md §7.5).
+    pub fn max_det_b_error(&self) -> f64 {
+        self.state
+            .left_cauchy_green
+            .iter()
+            .map(|b| (sym_det(b) - 1.0).abs())
+            .fold(0.0, f64::max)
     }
 
     /// Stage 5's checks of the moved state: `B` and the liquid's `C` positive
