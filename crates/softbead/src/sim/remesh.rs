@@ -12,6 +12,9 @@ use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
 use crate::mesh::mesher::MeshError;
 use crate::mesh::periodic::PeriodicMap;
 use crate::mesh::{QuadraticMesh, Subdomain};
+use crate::physics::spectral::{sym_exp, sym_log};
+use crate::physics::tensor::Sym3;
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Fraction of a fresh mesh's smallest radius ratio below which it is rebuilt
@@ -228,7 +231,7 @@ impl Simulation {
             &new_particle,
             &options,
         )?;
-        let b = plan.apply(&self.state.left_cauchy_green)?;
+        let b = transfer_left_cauchy_green(&plan, &self.state.left_cauchy_green)?;
         let g_flat: Vec<[f64; 9]> = self.state.velocity_gradient.iter().map(flatten).collect();
         let g = plan.apply(&g_flat)?;
         self.state.velocity_gradient = g.iter().map(unflatten).collect();
@@ -252,6 +255,28 @@ impl Simulation {
         }
         Ok(())
     }
+}
+
+/// The particle's `B` at the new dofs of `plan`: `ln B` interpolated, its trace
+/// removed, and exponentiated (THEORY.md §6.6). The particle is incompressible,
+/// `det B = e^{tr ln B} = 1`; interpolating `B` itself would give `det B > 1`
+/// between old nodes whose `B` differ (the determinant is log-concave on the
+/// positive definite tensors), a drift of the elastic law with every remesh.
+/// Interpolating `ln B` keeps `B` positive definite as interpolating `B` did, and
+/// the trace projection sets `det B = 1` to round-off.
+pub(crate) fn transfer_left_cauchy_green(
+    plan: &TransferPlan,
+    b: &[Sym3],
+) -> Result<Vec<Sym3>, crate::ale::transfer::TransferError> {
+    let log_b: Vec<Sym3> = b.par_iter().map(sym_log).collect();
+    let moved = plan.apply(&log_b)?;
+    Ok(moved
+        .par_iter()
+        .map(|x| {
+            let third = (x[0] + x[1] + x[2]) / 3.0;
+            sym_exp(&[x[0] - third, x[1] - third, x[2] - third, x[3], x[4], x[5]])
+        })
+        .collect())
 }
 
 /// The error of a remesh attempt that the `mesher-failure` fault makes fail.
