@@ -7,12 +7,14 @@
 //! cargo run --release -p softbead --example det_b_remesh -- 0.3 100 4 0.5
 //! ```
 //!
-//! Ca 0.3 at confinement 0.5, mesh h H / 3H (default 0.5), Δt 0.04, `STEPS` steps with a
+//! Ca 0.3 at confinement 0.5, mesh h H / 3H (default 0.5), Δt 0.04, `STEPS` steps (each
+//! retried with smaller Δt if it fails, as `softbead run` does) with a
 //! remesh forced after every `EVERY`-th (0: none; besides those the quality triggers).
 //! Prints, after every step, the strain, the remesh count, whether the step ended with a
 //! remesh, the largest `|det B − 1|` over the particle and D, then the largest over the run.
 
 use softbead::mesh::mesher::MeshSizes;
+use softbead::sim::safety::SafetyPolicy;
 use softbead::sim::{Parameters, Simulation};
 
 fn main() {
@@ -35,7 +37,12 @@ fn main() {
     let mut worst: f64 = 0.0;
     println!("strain,remeshes,remeshed,max_det_b_error,D");
     for step in 1..=steps {
-        let report = sim.step().expect("steps");
+        // As `softbead run` steps: a failed step is retried with smaller Δt.
+        let safe = sim.safe_step(&SafetyPolicy::default()).expect("steps");
+        for r in &safe.recoveries {
+            eprintln!("step {step}: {r:?}");
+        }
+        let report = safe.report;
         let mut remeshed = report.remeshed;
         if every > 0 && step % every == 0 {
             sim.remesh().expect("remeshes");

@@ -12,7 +12,7 @@
 //! simple shear (nilpotent `L`) it is exact: `B = I + γ(e_x e_yᵀ + e_y e_xᵀ) + γ² e_x e_xᵀ`,
 //! so `τ_xy = G_p γ`, `N1 = G_p γ²`, `N2 = 0`.
 
-use super::tensor::{cayley, congruence, transpose, Mat3, Sym3, SYM_IDENTITY};
+use super::tensor::{cayley, congruence, sym_det, transpose, Mat3, Sym3, SYM_IDENTITY};
 
 /// Material law of the particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,9 +47,46 @@ pub fn upper_convected_stretch(b: &Sym3, grad_u: &Mat3, dt: f64) -> Sym3 {
     congruence(&cayley(&a), b)
 }
 
+/// The particle's stretch of a step: [`upper_convected_stretch`] scaled back to
+/// `det B = 1`, i.e. the congruence with the isochoric part `det(F)^(−1/3) F` of `F`
+/// when `det B = 1` before. The particle is incompressible, but the discrete `G` is
+/// not traceless pointwise, and the Cayley transform keeps `det F = 1` only where
+/// `tr L = 0` and `det L = 0` (`det(I + A) − det(I − A) = 2 tr A + 2 det A`): without
+/// the scaling `det B` drifts, by about 1e-5 over two strain units on a coarse mesh
+/// (THEORY.md §4.4).
+#[inline]
+pub fn isochoric_stretch(b: &Sym3, grad_u: &Mat3, dt: f64) -> Sym3 {
+    let s = upper_convected_stretch(b, grad_u, dt);
+    let scale = sym_det(&s).cbrt().recip();
+    s.map(|v| v * scale)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_isochoric_stretch_keeps_det_b_one_for_any_gradient() {
+        // Neither traceless nor of zero determinant.
+        let grad_u = [[0.3, 1.0, -0.2], [0.1, -0.1, 0.4], [0.5, 0.2, 0.05]];
+        let mut b = SYM_IDENTITY;
+        for _ in 0..100 {
+            b = isochoric_stretch(&b, &grad_u, 0.05);
+        }
+        assert!((sym_det(&b) - 1.0).abs() < 1e-13, "{}", sym_det(&b));
+        let plain = (0..100).fold(SYM_IDENTITY, |b, _| upper_convected_stretch(&b, &grad_u, 0.05));
+        assert!((sym_det(&plain) - 1.0).abs() > 1e-3);
+        // Simple shear: the same as the plain congruence (det F = 1 there).
+        let mut shear = [[0.0; 3]; 3];
+        shear[1][0] = 1.0;
+        let (a, b) = (
+            isochoric_stretch(&SYM_IDENTITY, &shear, 0.05),
+            upper_convected_stretch(&SYM_IDENTITY, &shear, 0.05),
+        );
+        for k in 0..6 {
+            assert!((a[k] - b[k]).abs() < 1e-15);
+        }
+    }
 
     #[test]
     fn homogeneous_startup_of_shear_is_exact() {

@@ -20,7 +20,7 @@ use crate::fem::stokes_solver::{StokesSolveStats, StokesSolverKind};
 use crate::fem::transport::SupgParameter;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::log_conformation_step;
-use crate::physics::particle::{upper_convected_stretch, NeoHookean};
+use crate::physics::particle::{isochoric_stretch, NeoHookean};
 use crate::physics::spectral::{sym_exp, sym_log};
 use crate::physics::tensor::{sym_det, sym_min_eigenvalue, Mat3, Sym3};
 use rayon::prelude::*;
@@ -384,7 +384,7 @@ impl Simulation {
                 transported
                     .par_iter()
                     .zip(&gradients.particle)
-                    .map(|(x, gg)| upper_convected_stretch(&sym_exp(x), gg, dt))
+                    .map(|(x, gg)| isochoric_stretch(&sym_exp(x), gg, dt))
                     .collect()
             }
             None => Vec::new(),
