@@ -67,14 +67,15 @@ mod tests {
 
     #[test]
     fn the_isochoric_stretch_keeps_det_b_one_for_any_gradient() {
-        // Neither traceless nor of zero determinant.
+        // Neither traceless nor of zero determinant (strain 1: B of order 10, whose
+        // determinant is computed to about 1e-14).
         let grad_u = [[0.3, 1.0, -0.2], [0.1, -0.1, 0.4], [0.5, 0.2, 0.05]];
         let mut b = SYM_IDENTITY;
-        for _ in 0..100 {
+        for _ in 0..20 {
             b = isochoric_stretch(&b, &grad_u, 0.05);
         }
         assert!((sym_det(&b) - 1.0).abs() < 1e-13, "{}", sym_det(&b));
-        let plain = (0..100).fold(SYM_IDENTITY, |b, _| upper_convected_stretch(&b, &grad_u, 0.05));
+        let plain = (0..20).fold(SYM_IDENTITY, |b, _| upper_convected_stretch(&b, &grad_u, 0.05));
         assert!((sym_det(&plain) - 1.0).abs() > 1e-3);
         // Simple shear: the same as the plain congruence (det F = 1 there).
         let mut shear = [[0.0; 3]; 3];
