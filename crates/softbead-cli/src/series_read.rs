@@ -27,7 +27,8 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesRow>, String> {
     let table = read_csv(whole).map_err(|e| e.to_string())?;
     let mut index = [0usize; SERIES_COLUMNS.len()];
     for (slot, name) in index.iter_mut().zip(SERIES_COLUMNS) {
-        if (name == "min_eig_c" || name == "max_det_b_error") && table.column_index(name).is_none() {
+        if (name == "min_eig_c" || name == "max_det_b_error") && table.column_index(name).is_none()
+        {
             // Written before the viscoelastic liquid existed (C = I), or before
             // det B was recorded (NaN: not known).
             *slot = usize::MAX;
@@ -46,7 +47,11 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesRow>, String> {
         .map(|r| {
             let v = |name: &str| {
                 let i = SERIES_COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
-                let absent = if name == "max_det_b_error" { f64::NAN } else { 1.0 };
+                let absent = if name == "max_det_b_error" {
+                    f64::NAN
+                } else {
+                    1.0
+                };
                 r.get(index[i]).copied().unwrap_or(absent)
             };
             SeriesRow {

@@ -66,10 +66,7 @@ fn a_tiny_run_writes_every_file() {
     let worst = det_b.iter().copied().fold(0.0, f64::max);
     assert!(worst < 1e-6, "max |det B - 1| = {worst:e}");
     assert_eq!(s["max_det_b_error"].as_f64().unwrap(), worst);
-    assert_eq!(
-        s["final"]["max_det_b_error"].as_f64().unwrap(),
-        det_b[12]
-    );
+    assert_eq!(s["final"]["max_det_b_error"].as_f64().unwrap(), det_b[12]);
     assert_eq!(s["steady"], false);
     assert!(s["steady_values"].is_null());
     assert!(s["steady_criterion"].as_str().unwrap().contains("0.1 deg"));

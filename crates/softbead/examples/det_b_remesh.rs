@@ -23,7 +23,12 @@ fn main() {
         .map(|a| a.parse().expect("numbers"))
         .collect();
     let arg = |k: usize, default: f64| args.get(k).copied().unwrap_or(default);
-    let (ca, steps, every, h) = (arg(0, 0.3), arg(1, 100.0) as usize, arg(2, 4.0) as usize, arg(3, 0.5));
+    let (ca, steps, every, h) = (
+        arg(0, 0.3),
+        arg(1, 100.0) as usize,
+        arg(2, 4.0) as usize,
+        arg(3, 0.5),
+    );
     let params = Parameters {
         capillary: ca,
         mesh: MeshSizes {

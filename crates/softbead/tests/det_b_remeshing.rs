@@ -28,7 +28,11 @@ fn det_b_stays_one_through_more_than_twenty_remeshes() {
             worst = worst.max(sim.max_det_b_error());
         }
     }
-    assert!(sim.state.num_remeshes > 20, "{} remeshes", sim.state.num_remeshes);
+    assert!(
+        sim.state.num_remeshes > 20,
+        "{} remeshes",
+        sim.state.num_remeshes
+    );
     // Strained enough that interpolating B would show (D about 0.37 at strain 1.76).
     let d = sim.shape().deformation;
     assert!(d > 0.3, "D = {d}");

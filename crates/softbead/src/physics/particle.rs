@@ -75,7 +75,9 @@ mod tests {
             b = isochoric_stretch(&b, &grad_u, 0.05);
         }
         assert!((sym_det(&b) - 1.0).abs() < 1e-13, "{}", sym_det(&b));
-        let plain = (0..20).fold(SYM_IDENTITY, |b, _| upper_convected_stretch(&b, &grad_u, 0.05));
+        let plain = (0..20).fold(SYM_IDENTITY, |b, _| {
+            upper_convected_stretch(&b, &grad_u, 0.05)
+        });
         assert!((sym_det(&plain) - 1.0).abs() > 1e-3);
         // Simple shear: the same as the plain congruence (det F = 1 there).
         let mut shear = [[0.0; 3]; 3];

@@ -136,10 +136,15 @@ pub struct RoscoeState {
 pub enum RoscoeError {
     /// `Ca` or `λ` out of range.
     #[error("Roscoe's steady state needs Ca > 0 and viscosity ratio >= 0 (got Ca {capillary}, ratio {viscosity_ratio})")]
-    BadInput { capillary: f64, viscosity_ratio: f64 },
+    BadInput {
+        capillary: f64,
+        viscosity_ratio: f64,
+    },
     /// Newton's method failed along the continuation (no steady state, e.g. a viscous
     /// particle that tumbles, or axes beyond the quadrature's range).
-    #[error("Roscoe's equations did not converge at Ca {capillary} (continuation reached Ca {reached})")]
+    #[error(
+        "Roscoe's equations did not converge at Ca {capillary} (continuation reached Ca {reached})"
+    )]
     NoConvergence { capillary: f64, reached: f64 },
 }
 
@@ -230,7 +235,10 @@ fn newton(mut x: [f64; 2], capillary: f64, lambda: f64) -> Option<[f64; 2]> {
             xp[k] += h;
             let mut xm = x;
             xm[k] -= h;
-            let (rp, rm) = (residual(xp, capillary, lambda)?, residual(xm, capillary, lambda)?);
+            let (rp, rm) = (
+                residual(xp, capillary, lambda)?,
+                residual(xm, capillary, lambda)?,
+            );
             for i in 0..2 {
                 jac[i][k] = (rp[i] - rm[i]) / (2.0 * h);
             }
@@ -388,7 +396,11 @@ mod tests {
         for (a, b) in [(1.3, 0.8), (3.0, 0.5), (10.0, 1.0)] {
             let n = ellipsoid_integrals([a, b, b]);
             let exact = prolate_i2(a, b);
-            assert!((n.i[1] - exact).abs() < 1e-13 * exact, "{a} {b}: {} {exact}", n.i[1]);
+            assert!(
+                (n.i[1] - exact).abs() < 1e-13 * exact,
+                "{a} {b}: {} {exact}",
+                n.i[1]
+            );
             assert!((n.i[1] - n.i[2]).abs() < 1e-13);
         }
         for a in [[1.2, 0.9, 1.0 / 1.08], [2.5, 0.6, 0.7], [0.4, 3.0, 1.5]] {
@@ -427,7 +439,10 @@ mod tests {
         let d_star = (1.0 - lambda) * d12;
         let r12 = 0.5 * (2.0 * th).cos() + 2.0 * shape.s1212 * d_star - d12;
         let rw = 0.5 + 2.0 * shape.pi1212 * d_star - w12;
-        assert!(r12.abs() < 1e-10 && rw.abs() < 1e-10, "{r12:e} {rw:e} in {s:?}");
+        assert!(
+            r12.abs() < 1e-10 && rw.abs() < 1e-10,
+            "{r12:e} {rw:e} in {s:?}"
+        );
     }
 
     #[test]
@@ -441,7 +456,10 @@ mod tests {
             assert!((s.tank_treading - 0.5).abs() < 1e-2, "{s:?}");
         }
         // The corrections are O(Ca): ten times smaller Ca, about ten times closer.
-        let (a, b) = (steady_state(1e-2, 0.0).unwrap(), steady_state(1e-3, 0.0).unwrap());
+        let (a, b) = (
+            steady_state(1e-2, 0.0).unwrap(),
+            steady_state(1e-3, 0.0).unwrap(),
+        );
         let (ea, eb) = (a.deformation / 1e-2 - 1.25, b.deformation / 1e-3 - 1.25);
         assert!(eb.abs() < 0.2 * ea.abs(), "{ea} {eb}");
     }
@@ -450,7 +468,10 @@ mod tests {
     fn the_volume_is_kept_and_the_solution_solves_every_equation() {
         for (ca, lambda) in [(0.05, 0.0), (0.3, 0.0), (1.0, 0.0), (0.2, 1.0), (0.2, 3.0)] {
             let s = steady_state(ca, lambda).unwrap();
-            assert!((s.axes[0] * s.axes[1] * s.axes[2] - 1.0).abs() < 1e-13, "{s:?}");
+            assert!(
+                (s.axes[0] * s.axes[1] * s.axes[2] - 1.0).abs() < 1e-13,
+                "{s:?}"
+            );
             assert!(s.axes[0] > s.axes[2] && s.axes[2] > s.axes[1], "{s:?}");
             assert_solves_the_full_system(&s);
         }
