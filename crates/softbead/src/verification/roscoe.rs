@@ -214,7 +214,7 @@ fn axes(x: [f64; 2]) -> [f64; 3] {
 fn residual(x: [f64; 2], capillary: f64, lambda: f64) -> Option<[f64; 2]> {
     let shape = Shape::new(axes(x));
     let c = shape.cos_2theta(lambda);
-    if !(c.abs() < 1.0) {
+    if c.is_nan() || c.abs() >= 1.0 {
         return None;
     }
     let e = shape.e();
