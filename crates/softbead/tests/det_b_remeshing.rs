@@ -2,21 +2,18 @@
 //! `B` is transferred as `ln B` with its trace removed, and the stretch is scaled
 //! back to `det B = 1`, so `max |det B − 1|` stays at round-off through more than
 //! 20 remeshes; interpolating `B` itself gave 1.3e-2 after 21 remeshes of this case
-//! (docs/VALIDATION.md, "det B through remeshing"). About 15 s in release.
+//! with a remesh after every fourth step (docs/VALIDATION.md, "det B through
+//! remeshing"). About 30 s in release.
 
-use softbead::mesh::mesher::MeshSizes;
+mod common;
+
 use softbead::sim::{Parameters, SafetyPolicy, Simulation};
 
 #[test]
 fn det_b_stays_one_through_more_than_twenty_remeshes() {
     let params = Parameters {
         capillary: 0.3,
-        mesh: MeshSizes {
-            at_particle: 0.5,
-            far: 1.5,
-            grading_distance: 2.0,
-        },
-        ..Parameters::default()
+        ..common::tiny_case()
     };
     let mut sim = Simulation::new(params).expect("meshes");
     let mut worst: f64 = 0.0;
