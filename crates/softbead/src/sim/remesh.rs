@@ -12,7 +12,9 @@ use crate::mesh::gmsh::{Gmsh, VolumeAlgorithm};
 use crate::mesh::mesher::MeshError;
 use crate::mesh::periodic::PeriodicMap;
 use crate::mesh::{QuadraticMesh, Subdomain};
+use crate::tensor::spectral::{sym_exp, sym_log};
 use crate::tensor::{Mat3, Sym3};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Fraction of a fresh mesh's smallest radius ratio below which it is rebuilt
@@ -167,7 +169,7 @@ impl Simulation {
                 particle.len()
             );
         }
-        mean_over_pairs(&mut self.state.left_cauchy_green, &particle, mean_sym);
+        mean_over_pairs(&mut self.state.left_cauchy_green, &particle, mean_b);
         mean_over_pairs(&mut self.state.velocity_gradient, &particle, mean_mat);
         if let Some((space, _)) = &self.data.liquid {
             let liquid = pairs(space);
@@ -334,7 +336,7 @@ impl Simulation {
             &new_particle,
             &options,
         )?;
-        let b = plan.apply(&self.state.left_cauchy_green)?;
+        let b = transfer_left_cauchy_green(&plan, &self.state.left_cauchy_green)?;
         let g_flat: Vec<[f64; 9]> = self.state.velocity_gradient.iter().map(flatten).collect();
         let g = plan.apply(&g_flat)?;
         self.state.velocity_gradient = g.iter().map(unflatten).collect();
@@ -375,6 +377,35 @@ fn mean_sym(a: Sym3, b: Sym3) -> Sym3 {
 
 fn mean_mat(a: Mat3, b: Mat3) -> Mat3 {
     std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (a[i][j] + b[i][j])))
+}
+
+/// The mean of two `B` of determinant 1, in the logarithm: `exp(½(ln a + ln b))`, of
+/// determinant 1 too.
+fn mean_b(a: Sym3, b: Sym3) -> Sym3 {
+    let (la, lb) = (sym_log(&a), sym_log(&b));
+    sym_exp(&std::array::from_fn(|k| 0.5 * (la[k] + lb[k])))
+}
+
+/// The particle's `B` at the new dofs of `plan`: `ln B` interpolated, its trace
+/// removed, and exponentiated (THEORY.md §6.6). The particle is incompressible,
+/// `det B = e^{tr ln B} = 1`; interpolating `B` itself would give `det B > 1`
+/// between old nodes whose `B` differ (the determinant is log-concave on the
+/// positive definite tensors), a drift of the elastic law with every remesh.
+/// Interpolating `ln B` keeps `B` positive definite as interpolating `B` did, and
+/// the trace projection sets `det B = 1` to round-off.
+pub(crate) fn transfer_left_cauchy_green(
+    plan: &TransferPlan,
+    b: &[Sym3],
+) -> Result<Vec<Sym3>, crate::ale::transfer::TransferError> {
+    let log_b: Vec<Sym3> = b.par_iter().map(sym_log).collect();
+    let moved = plan.apply(&log_b)?;
+    Ok(moved
+        .par_iter()
+        .map(|x| {
+            let third = (x[0] + x[1] + x[2]) / 3.0;
+            sym_exp(&[x[0] - third, x[1] - third, x[2] - third, x[3], x[4], x[5]])
+        })
+        .collect())
 }
 
 /// The error of a remesh attempt that the `mesher-failure` fault makes fail.

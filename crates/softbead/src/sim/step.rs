@@ -20,9 +20,9 @@ use crate::fem::stokes_solver::{StokesSolveStats, StokesSolverKind};
 use crate::fem::transport::SupgParameter;
 use crate::mesh::{Point, QuadraticMesh};
 use crate::physics::giesekus::log_conformation_step;
-use crate::physics::particle::{upper_convected_stretch, NeoHookean};
+use crate::physics::particle::{isochoric_stretch, NeoHookean};
 use crate::tensor::spectral::{sym_exp, sym_log};
-use crate::tensor::{sym_min_eigenvalue, Mat3, Sym3};
+use crate::tensor::{sym_det, sym_min_eigenvalue, Mat3, Sym3};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -144,6 +144,7 @@ impl Simulation {
             stokes,
             min_eig_b,
             min_eig_c,
+            max_det_b_error: self.max_det_b_error(),
             remeshed,
         })
     }
@@ -383,7 +384,7 @@ impl Simulation {
                 transported
                     .par_iter()
                     .zip(&gradients.particle)
-                    .map(|(x, gg)| upper_convected_stretch(&sym_exp(x), gg, dt))
+                    .map(|(x, gg)| isochoric_stretch(&sym_exp(x), gg, dt))
                     .collect()
             }
             None => Vec::new(),
@@ -404,6 +405,16 @@ impl Simulation {
         };
         self.times.transport += t.elapsed().as_secs_f64();
         Ok((new_b, new_psi))
+    }
+
+    /// The largest `|det B − 1|` over the particle's dofs: the particle is
+    /// incompressible, `det B = 1` exactly (THEORY.md §7.5).
+    pub fn max_det_b_error(&self) -> f64 {
+        self.state
+            .left_cauchy_green
+            .iter()
+            .map(|b| (sym_det(b) - 1.0).abs())
+            .fold(0.0, f64::max)
     }
 
     /// Stage 5's checks of the moved state: `B` and the liquid's `C` positive
