@@ -381,6 +381,12 @@ fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) 
     let _ = writeln!(w, "Field[3] = Min;");
     let _ = writeln!(w, "Field[3].FieldsList = {{2, {}}};", outside.join(", "));
     let _ = writeln!(w, "Background Field = 3;");
+    meshing_options(w, far, factor);
+}
+
+/// gmsh's options of the symmetric meshes: sizes from the background field only,
+/// Frontal-Delaunay in 2D, classic Delaunay in 3D, the size factor `factor`.
+pub(super) fn meshing_options(w: &mut String, far: f64, factor: f64) {
     let _ = writeln!(w, "Mesh.MeshSizeExtendFromBoundary = 0;");
     let _ = writeln!(w, "Mesh.MeshSizeFromPoints = 0;");
     let _ = writeln!(w, "Mesh.MeshSizeFromCurvature = 0;");

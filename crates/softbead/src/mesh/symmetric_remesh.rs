@@ -25,8 +25,8 @@ use super::inversion::{match_points, Inversion};
 use super::mesher::{check_particle_in_box, verify_mesh, MeshError, MeshSizes, Mesher};
 use super::surface::SurfaceMesh;
 use super::symmetric::{
-    assemble_symmetric, half_box_curves, half_box_points, half_box_surfaces, write_volumes,
-    GeoScript,
+    assemble_symmetric, half_box_curves, half_box_points, half_box_surfaces, meshing_options,
+    write_volumes, GeoScript,
 };
 use super::{BoxDomain, Point, TetMesh};
 use std::collections::{HashMap, HashSet};
@@ -410,14 +410,7 @@ fn size_field(w: &mut String, q: [[f64; 3]; 3], sizes: &MeshSizes, images: &[Poi
     let _ = writeln!(w, "Field[3] = Min;");
     let _ = writeln!(w, "Field[3].FieldsList = {{2, {}}};", outside.join(", "));
     let _ = writeln!(w, "Background Field = 3;");
-    let _ = writeln!(w, "Mesh.MeshSizeExtendFromBoundary = 0;");
-    let _ = writeln!(w, "Mesh.MeshSizeFromPoints = 0;");
-    let _ = writeln!(w, "Mesh.MeshSizeFromCurvature = 0;");
-    let _ = writeln!(w, "Mesh.MeshSizeMax = {far:e};");
-    let _ = writeln!(w, "Mesh.Algorithm = 6; // Frontal-Delaunay (2D)");
-    let _ = writeln!(w, "Mesh.Algorithm3D = 1; // Delaunay");
-    let _ = writeln!(w, "Mesh.Optimize = 1;");
-    let _ = writeln!(w, "Mesh.MeshSizeFactor = {factor:e};");
+    meshing_options(w, far, factor);
 }
 
 #[cfg(test)]
