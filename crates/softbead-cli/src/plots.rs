@@ -213,6 +213,27 @@ pub fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The frame of a chart: a 20-pixel margin, and with `text` the caption `title`
+/// at `size` and room for the tick labels (`y_labels` pixels wide); without it,
+/// thin label areas only (no font on this machine).
+pub fn frame<DB: DrawingBackend>(
+    builder: &mut ChartBuilder<'_, '_, DB>,
+    text: bool,
+    title: &str,
+    size: u32,
+    y_labels: u32,
+) {
+    builder.margin(20);
+    if text {
+        builder
+            .caption(title, (FAMILY, size))
+            .x_label_area_size(45)
+            .y_label_area_size(y_labels);
+    } else {
+        builder.x_label_area_size(8).y_label_area_size(8);
+    }
+}
+
 /// [`padded`] around the finite ones of `values`; `(-1, 1)` when there are none.
 pub fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
@@ -247,15 +268,7 @@ fn draw(
         (-1.0, 1.0)
     };
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(20);
-    if text {
-        builder
-            .caption(plot.title, (FAMILY, 22))
-            .x_label_area_size(45)
-            .y_label_area_size(80);
-    } else {
-        builder.x_label_area_size(8).y_label_area_size(8);
-    }
+    frame(&mut builder, text, plot.title, 22, 80);
     let mut chart = builder.build_cartesian_2d(0.0..x_max, y_lo..y_hi)?;
     let mut mesh = chart.configure_mesh();
     label_axes(&mut mesh, "strain", plot.y_desc, text);

@@ -4,7 +4,7 @@
 //! lines (solid: stable, dashed: unstable or unknown).
 
 use super::output::Curve;
-use crate::plots::{have_font, label_axes, partial_name, range_of, FAMILY, HEIGHT, WIDTH};
+use crate::plots::{frame, have_font, label_axes, partial_name, range_of, HEIGHT, WIDTH};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -31,22 +31,12 @@ fn draw_to(path: &Path, curve: &Curve, text: bool) -> Result<(), Box<dyn std::er
     );
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
+    let title = format!(
+        "Migration velocity over strain {}..{} (filled: resolved, |v| >= 3 error)",
+        curve.window.0, curve.window.1
+    );
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(20);
-    if text {
-        builder
-            .caption(
-                format!(
-                    "Migration velocity over strain {}..{} (filled: resolved, |v| >= 3 error)",
-                    curve.window.0, curve.window.1
-                ),
-                (FAMILY, 18),
-            )
-            .x_label_area_size(45)
-            .y_label_area_size(100);
-    } else {
-        builder.x_label_area_size(8).y_label_area_size(8);
-    }
+    frame(&mut builder, text, &title, 18, 100);
     let mut chart = builder.build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
     let mut mesh = chart.configure_mesh();
     label_axes(&mut mesh, "y_c / H", "v = d(y_c/H)/d strain", text);

@@ -10,7 +10,7 @@
 use super::record::{as_number, Record};
 use super::spec::value_token;
 use super::summary::CaseResult;
-use crate::plots::{have_font, label_axes, partial_name, range_of, FAMILY, HEIGHT, WIDTH};
+use crate::plots::{frame, have_font, label_axes, partial_name, range_of, FAMILY, HEIGHT, WIDTH};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -154,15 +154,7 @@ fn draw_against_param(
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(20);
-    if text {
-        builder
-            .caption(title, (FAMILY, 20))
-            .x_label_area_size(45)
-            .y_label_area_size(80);
-    } else {
-        builder.x_label_area_size(8).y_label_area_size(8);
-    }
+    frame(&mut builder, text, &title, 20, 80);
     let mut chart = builder.build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
     let first_key = record.keys.first().map_or("", |k| k.as_str());
     let labels: Vec<String> = firsts.iter().map(value_token).collect();
@@ -245,15 +237,13 @@ fn draw_trajectories(
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(20);
-    if text {
-        builder
-            .caption("Height of the particle centre, every case", (FAMILY, 20))
-            .x_label_area_size(45)
-            .y_label_area_size(90);
-    } else {
-        builder.x_label_area_size(8).y_label_area_size(8);
-    }
+    frame(
+        &mut builder,
+        text,
+        "Height of the particle centre, every case",
+        20,
+        90,
+    );
     let mut chart = builder.build_cartesian_2d(0.0..x_hi, y_lo..y_hi)?;
     let mut mesh = chart.configure_mesh();
     label_axes(&mut mesh, "strain", "y_c / H", text);

@@ -29,6 +29,7 @@
 use super::surface_remesh::{CurvedSurface, ReferenceSurface, SurfaceRemeshReport};
 use crate::analysis::shape::enclosed_volume;
 use crate::mesh::inversion::Inversion;
+use crate::mesh::symmetric_remesh::half_and_cut;
 use crate::mesh::{norm, sub, Point};
 use std::collections::{HashMap, HashSet};
 
@@ -61,14 +62,15 @@ pub fn remesh_symmetric(
 ) -> Result<(CurvedSurface, SurfaceRemeshReport), SymmetricSurfaceError> {
     let tolerance = PAIR_TOLERANCE * h;
     let mut s = curved.clone();
-    symmetrize(&mut s, inversion, tolerance)?;
     let volume = enclosed_volume(&s.six_node());
     let cx = inversion.centre[0];
+    let image = symmetrize(&mut s, inversion, tolerance)?;
     let mut report = SurfaceRemeshReport {
-        moves: snap_to_plane(&mut s, inversion, h, tolerance)?,
+        moves: snap_to_plane(&mut s, &image, inversion, h),
         ..SurfaceRemeshReport::default()
     };
-    report.splits += split_at_plane(&mut s, inversion, tolerance)?;
+    report.splits += split_at_plane(&mut s, &image, inversion)?;
+    symmetrize(&mut s, inversion, tolerance)?;
     let (mut half, locked) = half_surface(&s, cx)?;
     let part = half.remesh_part(&s, h, &locked);
     report.splits += part.splits;
@@ -168,14 +170,9 @@ fn neighbours(s: &CurvedSurface) -> Vec<Vec<u32>> {
 
 /// Moves the vertices close to the cut plane onto it (module docs), each with its
 /// image; returns how many were moved.
-fn snap_to_plane(
-    s: &mut CurvedSurface,
-    inversion: &Inversion,
-    h: f64,
-    tolerance: f64,
-) -> Result<usize, SymmetricSurfaceError> {
+/// `image` is each vertex's image, `s` exactly symmetric.
+fn snap_to_plane(s: &mut CurvedSurface, image: &[u32], inversion: &Inversion, h: f64) -> usize {
     let cx = inversion.centre[0];
-    let image = symmetrize(s, inversion, tolerance)?;
     let reference = ReferenceSurface::new(s.six_node(), h);
     let near = neighbours(s);
     let side = |p: Point| p[0] - cx;
@@ -238,18 +235,19 @@ fn snap_to_plane(
         on_plane[w as usize] = true;
         moved += 2;
     }
-    Ok(moved)
+    moved
 }
 
 /// Splits every edge that crosses the cut plane at the crossing (module docs);
 /// returns how many were split.
+/// `image` is each vertex's image; the new vertices are symmetric to round-off
+/// (the caller makes them exactly so).
 fn split_at_plane(
     s: &mut CurvedSurface,
+    image: &[u32],
     inversion: &Inversion,
-    tolerance: f64,
 ) -> Result<usize, SymmetricSurfaceError> {
     let cx = inversion.centre[0];
-    let image = symmetrize(s, inversion, tolerance)?;
     let mut crossing: Vec<[u32; 2]> = s
         .edge_nodes
         .keys()
@@ -272,7 +270,6 @@ fn split_at_plane(
         }
         splits += 2;
     }
-    symmetrize(s, inversion, tolerance)?;
     Ok(splits)
 }
 
@@ -294,69 +291,14 @@ fn crossing_parameter(s: &CurvedSurface, a: u32, b: u32, cx: f64) -> f64 {
 }
 
 /// The half `x ≥ cx` of the cut surface `s` (the triangles on that side; all
-/// points kept) and its locked vertices (those on the plane), after checking that
-/// no triangle crosses or lies in the plane and that the cut is one closed loop.
+/// points kept) and its locked vertices (those on the plane), after the checks of
+/// [`half_and_cut`].
 fn half_surface(
     s: &CurvedSurface,
     cx: f64,
 ) -> Result<(CurvedSurface, Vec<bool>), SymmetricSurfaceError> {
-    let side = |v: u32| s.points[v as usize][0] - cx;
-    let mut triangles = Vec::new();
-    for t in &s.triangles {
-        let (lo, hi) = t
-            .iter()
-            .map(|&v| side(v))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
-                (lo.min(d), hi.max(d))
-            });
-        if lo < 0.0 && hi > 0.0 {
-            return fail(format!("triangle {t:?} crosses the cut"));
-        }
-        if lo == 0.0 && hi == 0.0 {
-            return fail(format!("triangle {t:?} lies in the cut plane"));
-        }
-        if hi > 0.0 {
-            triangles.push(*t);
-        }
-    }
-    let locked: Vec<bool> = (0..s.points.len() as u32).map(|v| side(v) == 0.0).collect();
-    // The boundary: directed edges without their reverse.
-    let directed: HashSet<(u32, u32)> = triangles
-        .iter()
-        .flat_map(|t| (0..3).map(move |i| (t[i], t[(i + 1) % 3])))
-        .collect();
-    let mut next: HashMap<u32, u32> = HashMap::new();
-    for &(a, b) in &directed {
-        if !directed.contains(&(b, a)) {
-            if !(locked[a as usize] && locked[b as usize]) {
-                return fail(format!("boundary edge ({a}, {b}) is not in the cut plane"));
-            }
-            if next.insert(a, b).is_some() {
-                return fail(format!("the cut passes twice through vertex {a}"));
-            }
-        }
-    }
-    let used: HashSet<u32> = triangles.iter().flatten().copied().collect();
-    if let Some(v) = used
-        .iter()
-        .find(|&&v| locked[v as usize] && !next.contains_key(&v))
-    {
-        return fail(format!("vertex {v} touches the cut plane off the cut"));
-    }
-    let Some(&start) = next.keys().min() else {
-        return fail("the surface does not cross the cut plane");
-    };
-    let (mut v, mut length) = (start, 0);
-    loop {
-        v = next[&v];
-        length += 1;
-        if v == start || length > next.len() {
-            break;
-        }
-    }
-    if v != start || length != next.len() {
-        return fail("the cut is not one closed curve");
-    }
+    let (triangles, _) = half_and_cut(&s.flat(), cx).map_err(SymmetricSurfaceError)?;
+    let locked = s.points.iter().map(|p| p[0] == cx).collect();
     let half = CurvedSurface {
         points: s.points.clone(),
         triangles,

@@ -337,15 +337,15 @@ pub(super) fn write_volumes(
     );
 }
 
-/// The size field and meshing options (module docs).
+/// The size field and meshing options (module docs), the distance to the sphere
+/// in closed form.
 fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) {
     let r = radius;
     let factor = super::gmsh::SIZE_FACTOR;
-    let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
-    let distance = |shift: [f64; 2]| {
+    let distance = |shift: Point| {
         format!(
             "(Sqrt((x-({:e}))^2+y^2+(z-({:e}))^2)-{r:e})",
-            shift[0], shift[1]
+            shift[0], shift[2]
         )
     };
     // On the sphere and the plane x = 0 the field is divided by the size factor.
@@ -353,10 +353,29 @@ fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) 
     let on_inner_surface = format!(
         "(1+{:e}*Max(Max(1-Fabs({})/{eps:e},0),Max(1-Fabs(x)/{eps:e},0)))",
         1.0 / factor - 1.0,
-        distance([0.0, 0.0])
+        distance([0.0; 3])
     );
+    closed_form_size_field(w, sizes, images, &distance, &on_inner_surface, factor);
+}
+
+/// The size field of the symmetric meshes from a closed-form signed distance to
+/// the particle, `distance(shift)` (a gmsh expression; `shift` a periodic image's,
+/// zero for the particle itself): `at_particle` at the surface growing linearly
+/// to `far` over `grading_distance` outside (the particle and each of `images`),
+/// and from [`INNER_LAYER_SIZE`] `at_particle` at the surface to `at_particle` one
+/// `at_particle` deep inside; all times `on_inner_surface` (the division by the
+/// size factor on the surfaces meshed in 2D); then [`meshing_options`].
+pub(super) fn closed_form_size_field(
+    w: &mut String,
+    sizes: &MeshSizes,
+    images: &[Point],
+    distance: &dyn Fn(Point) -> String,
+    on_inner_surface: &str,
+    factor: f64,
+) {
+    let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
     let mut outside = Vec::new();
-    for shift in std::iter::once([0.0; 2]).chain(images.iter().map(|s| [s[0], s[2]])) {
+    for shift in std::iter::once([0.0; 3]).chain(images.iter().copied()) {
         let f = 10 + outside.len();
         let _ = writeln!(w, "Field[{f}] = MathEval;");
         let _ = writeln!(
@@ -373,7 +392,7 @@ fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) 
         "Field[1].F = \"{:e}*(1+{:e}*Min(Max(-{},0)/{at:e},1))*{on_inner_surface}\";",
         INNER_LAYER_SIZE * at,
         1.0 / INNER_LAYER_SIZE - 1.0,
-        distance([0.0, 0.0])
+        distance([0.0; 3])
     );
     let _ = writeln!(w, "Field[2] = Restrict;");
     let _ = writeln!(w, "Field[2].InField = 1;");
@@ -386,7 +405,7 @@ fn size_field(w: &mut String, radius: f64, sizes: &MeshSizes, images: &[Point]) 
 
 /// gmsh's options of the symmetric meshes: sizes from the background field only,
 /// Frontal-Delaunay in 2D, classic Delaunay in 3D, the size factor `factor`.
-pub(super) fn meshing_options(w: &mut String, far: f64, factor: f64) {
+fn meshing_options(w: &mut String, far: f64, factor: f64) {
     let _ = writeln!(w, "Mesh.MeshSizeExtendFromBoundary = 0;");
     let _ = writeln!(w, "Mesh.MeshSizeFromPoints = 0;");
     let _ = writeln!(w, "Mesh.MeshSizeFromCurvature = 0;");

@@ -20,13 +20,13 @@
 //! particle (and to its periodic images within the grading distance) is that to
 //! its moment ellipsoid along the ray from the centre ([`moment_ellipsoid`]).
 
-use super::gmsh::{periodic_images, Gmsh, WorkDir, INNER_LAYER_SIZE, SIZE_FACTOR};
+use super::gmsh::{periodic_images, Gmsh, WorkDir, SIZE_FACTOR};
 use super::inversion::{match_points, Inversion};
 use super::mesher::{check_particle_in_box, verify_mesh, MeshError, MeshSizes, Mesher};
 use super::surface::SurfaceMesh;
 use super::symmetric::{
-    assemble_symmetric, half_box_curves, half_box_points, half_box_surfaces, meshing_options,
-    write_volumes, GeoScript,
+    assemble_symmetric, closed_form_size_field, half_box_curves, half_box_points,
+    half_box_surfaces, write_volumes, GeoScript,
 };
 use super::{BoxDomain, Point, TetMesh};
 use std::collections::{HashMap, HashSet};
@@ -121,17 +121,32 @@ fn surface_points_first(
 
 /// The triangles of one half of a surface, and its cut loop (`next[a] = b` for
 /// each cut edge `a → b`, in the triangles' orientation).
-type HalfAndCut = (Vec<[u32; 3]>, HashMap<u32, u32>);
+pub(crate) type HalfAndCut = (Vec<[u32; 3]>, HashMap<u32, u32>);
 
-/// The half of `particle` on the side `x ≥ c_x` and its cut loop.
-fn half_and_cut(particle: &SurfaceMesh, cx: f64) -> Result<HalfAndCut, String> {
+/// The half of `particle` on the side `x ≥ cx` and its cut loop, after checking
+/// that no triangle crosses or lies in the plane `x = cx`, that the half's
+/// boundary lies in it, and that the cut is one closed loop through every point of
+/// the half on the plane.
+pub(crate) fn half_and_cut(particle: &SurfaceMesh, cx: f64) -> Result<HalfAndCut, String> {
     let side = |v: u32| particle.points[v as usize][0] - cx;
-    let half: Vec<[u32; 3]> = particle
-        .triangles
-        .iter()
-        .copied()
-        .filter(|t| t.iter().all(|&v| side(v) >= 0.0) && t.iter().any(|&v| side(v) > 0.0))
-        .collect();
+    let mut half = Vec::new();
+    for t in &particle.triangles {
+        let (lo, hi) = t
+            .iter()
+            .map(|&v| side(v))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            });
+        if lo < 0.0 && hi > 0.0 {
+            return Err(format!("triangle {t:?} crosses the cut"));
+        }
+        if lo == 0.0 && hi == 0.0 {
+            return Err(format!("triangle {t:?} lies in the cut plane"));
+        }
+        if hi > 0.0 {
+            half.push(*t);
+        }
+    }
     let directed: HashSet<(u32, u32)> = half
         .iter()
         .flat_map(|t| (0..3).map(move |i| (t[i], t[(i + 1) % 3])))
@@ -150,17 +165,28 @@ fn half_and_cut(particle: &SurfaceMesh, cx: f64) -> Result<HalfAndCut, String> {
             return Err(format!("the cut passes twice through point {a}"));
         }
     }
-    if next.is_empty() {
+    if let Some(v) = half
+        .iter()
+        .flatten()
+        .find(|&&v| side(v) == 0.0 && !next.contains_key(&v))
+    {
+        return Err(format!("point {v} touches the cut plane off the cut"));
+    }
+    let Some(&start) = next.keys().min() else {
         return Err("the surface is not cut by the plane x = c_x along its edges".into());
+    };
+    if walk(&next, start, start)?.len() != next.len() + 1 {
+        return Err("the cut is not one closed loop".into());
     }
     Ok((half, next))
 }
 
-/// The cut loop from `from` to `to` following `next`, both included.
+/// The cut loop from `from` to `to` following `next`, both included (once round
+/// the loop if `to` is `from`).
 fn walk(next: &HashMap<u32, u32>, from: u32, to: u32) -> Result<Vec<u32>, String> {
     let mut path = vec![from];
     let mut v = from;
-    while v != to {
+    while v != to || path.len() == 1 {
         v = *next
             .get(&v)
             .ok_or_else(|| format!("the cut is open at point {v}"))?;
@@ -203,9 +229,6 @@ fn half_script(
     let q = cut[match_points(&[image_of_p], &cut_points, tolerance)
         .map_err(|_| "the cut loop is not symmetric".to_string())?[0] as usize];
     let (p_to_q, q_to_p) = (walk(&next, p, q)?, walk(&next, q, p)?);
-    if p_to_q.len() + q_to_p.len() != next.len() + 2 {
-        return Err("the cut is not one closed loop".into());
-    }
     // `up` runs from P p to p through y > 0, `down` from p to P p through y < 0.
     let mean_y = |path: &[u32]| {
         let inner = &path[1..path.len() - 1];
@@ -362,7 +385,6 @@ fn moment_ellipsoid(particle: &SurfaceMesh, centre: Point) -> [[f64; 3]; 3] {
 /// ([`moment_ellipsoid`]): `d = |r| (1 − 1/√(rᵀ Q r))`. (gmsh's Distance field to
 /// geometric surfaces needs a library Debian's gmsh is built without.)
 fn size_field(w: &mut String, q: [[f64; 3]; 3], sizes: &MeshSizes, images: &[Point]) {
-    let (at, far, g) = (sizes.at_particle, sizes.far, sizes.grading_distance);
     let factor = SIZE_FACTOR;
     let distance = |shift: Point| {
         let (x, y, z) = (
@@ -384,33 +406,7 @@ fn size_field(w: &mut String, q: [[f64; 3]; 3], sizes: &MeshSizes, images: &[Poi
     // On the plane x = 0 (meshed in 2D) the field is divided by the size factor.
     let eps = 1e-9;
     let on_plane = format!("(1+{:e}*Max(1-Fabs(x)/{eps:e},0))", 1.0 / factor - 1.0);
-    let mut outside = Vec::new();
-    for shift in std::iter::once([0.0; 3]).chain(images.iter().copied()) {
-        let f = 10 + outside.len();
-        let _ = writeln!(w, "Field[{f}] = MathEval;");
-        let _ = writeln!(
-            w,
-            "Field[{f}].F = \"({at:e}+{:e}*Min(Max({},0)/{g:e},1))*{on_plane}\";",
-            far - at,
-            distance(shift)
-        );
-        outside.push(f.to_string());
-    }
-    let _ = writeln!(w, "Field[1] = MathEval;");
-    let _ = writeln!(
-        w,
-        "Field[1].F = \"{:e}*(1+{:e}*Min(Max(-{},0)/{at:e},1))*{on_plane}\";",
-        INNER_LAYER_SIZE * at,
-        1.0 / INNER_LAYER_SIZE - 1.0,
-        distance([0.0; 3])
-    );
-    let _ = writeln!(w, "Field[2] = Restrict;");
-    let _ = writeln!(w, "Field[2].InField = 1;");
-    let _ = writeln!(w, "Field[2].VolumesList = {{2}};");
-    let _ = writeln!(w, "Field[3] = Min;");
-    let _ = writeln!(w, "Field[3].FieldsList = {{2, {}}};", outside.join(", "));
-    let _ = writeln!(w, "Background Field = 3;");
-    meshing_options(w, far, factor);
+    closed_form_size_field(w, sizes, images, &distance, &on_plane, factor);
 }
 
 #[cfg(test)]
