@@ -154,7 +154,7 @@ fn draw_against_param(
     let root = BitMapBackend::new(path, (WIDTH, HEIGHT)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut builder = ChartBuilder::on(&root);
-    frame(&mut builder, text, &title, 20, 80);
+    frame(&mut builder, text, title, 20, 80);
     let mut chart = builder.build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
     let first_key = record.keys.first().map_or("", |k| k.as_str());
     let labels: Vec<String> = firsts.iter().map(value_token).collect();
