@@ -62,13 +62,16 @@ pub fn remesh_symmetric(
 ) -> Result<(CurvedSurface, SurfaceRemeshReport), SymmetricSurfaceError> {
     let tolerance = PAIR_TOLERANCE * h;
     let mut s = curved.clone();
+    let image = symmetrize(&mut s, inversion, tolerance)?;
     let volume = enclosed_volume(&s.six_node());
     let cx = inversion.centre[0];
-    let image = symmetrize(&mut s, inversion, tolerance)?;
     let mut report = SurfaceRemeshReport {
         moves: snap_to_plane(&mut s, &image, inversion, h),
         ..SurfaceRemeshReport::default()
     };
+    // The snap set each moved edge node's image from its own side; pairing
+    // again makes the smaller edge of each pair the master, as everywhere else.
+    let image = symmetrize(&mut s, inversion, tolerance)?;
     report.splits += split_at_plane(&mut s, &image, inversion)?;
     symmetrize(&mut s, inversion, tolerance)?;
     let (mut half, locked) = half_surface(&s, cx)?;
